@@ -1,0 +1,1 @@
+"""PI slip brake controller node, closing the loop over the rig_msgs topics."""

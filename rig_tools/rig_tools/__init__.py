@@ -1,0 +1,1 @@
+"""Timing monitor, recorder, replay and the rig command line."""

@@ -1,0 +1,12 @@
+"""ROS-free core of the bogie roller rig software-in-the-loop suite.
+
+Subpackages:
+    contact  -- wheel-roller contact mechanics (geometry, Hertz, Kalker, Polach, FASTSIM)
+    model    -- multibody model of the 1:4 bogie on four rollers, integrators, scenarios
+    control  -- brake slip control law (PI with first-order lag)
+    timing   -- real-time timing statistics (integer nanoseconds, ring buffers)
+
+Nothing here imports rclpy or rig_msgs; ``src/tests/test_import_without_ros.py`` proves it.
+"""
+
+__version__ = "0.1.0"
