@@ -1,4 +1,4 @@
-"""Install rig_brake as an ament_python package; console scripts land in lib/rig_brake for ros2 run."""
+"""Install rig_brake as an ament_python package; scripts land in lib/rig_brake for ros2 run."""
 
 from glob import glob
 
@@ -18,7 +18,9 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="PI slip brake controller node, closing the loop over the rig_msgs topics.",
+    description=(
+        "PI slip brake controller node, closing the loop over the rig_msgs topics."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -1,4 +1,4 @@
-"""Install rig_sim as an ament_python package; console scripts land in lib/rig_sim for ros2 run."""
+"""Install rig_sim as an ament_python package; scripts land in lib/rig_sim for ros2 run."""
 
 from glob import glob
 
@@ -18,7 +18,9 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Simulated bogie roller rig node: the core multibody model behind the rig_msgs topic contract.",
+    description=(
+        "Simulated bogie roller rig node: the core multibody model behind the rig_msgs topics."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

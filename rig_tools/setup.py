@@ -1,4 +1,4 @@
-"""Install rig_tools as an ament_python package; console scripts land in lib/rig_tools for ros2 run."""
+"""Install rig_tools as an ament_python package; scripts land in lib/rig_tools for ros2 run."""
 
 from glob import glob
 
@@ -18,7 +18,9 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Timing monitor, recorder, replay and the rig command line.",
+    description=(
+        "Timing monitor, recorder, replay and the rig command line."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
