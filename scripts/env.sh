@@ -24,4 +24,8 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export PYTHONUNBUFFERED=1
 export RIG_ROOT="$_RIG_ROOT"
+# The `rig` command line (a console script of rig_tools) on PATH.
+if [[ -d "$_RIG_ROOT/install/rig_tools/lib/rig_tools" && ":$PATH:" != *":$_RIG_ROOT/install/rig_tools/lib/rig_tools:"* ]]; then
+    export PATH="$_RIG_ROOT/install/rig_tools/lib/rig_tools:$PATH"
+fi
 unset _RIG_ROOT
