@@ -1,0 +1,266 @@
+"""Unit tests of rig_core.pacing with a fake clock (no ROS, no real sleeping)."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from rig_core.pacing import (
+    TYPE_HOLD,
+    TYPE_RELEASE,
+    TYPE_TORQUE,
+    BrakeArbiter,
+    CommandMailbox,
+    CommandState,
+    DeadlinePacer,
+    LatencyHistogram,
+    PacingError,
+    RawBrakeCommand,
+    RejectReason,
+    SafeState,
+    check_brake_command,
+)
+
+PERIOD = 1_000_000
+
+
+class FakeClock:
+    """Monotonic ns clock; sleep advances it exactly, plus an optional per-call work time."""
+
+    def __init__(self, start: int = 5_000_000_000) -> None:
+        self.now = start
+        self.sleeps: list[float] = []
+
+    def __call__(self) -> int:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.sleeps.append(seconds)
+        self.now += round(seconds * 1e9)
+
+
+def test_pacer_deadlines_are_absolute_and_do_not_drift() -> None:
+    clock = FakeClock()
+    pacer = DeadlinePacer(period_ns=PERIOD, clock=clock, sleep=clock.sleep)
+    pacer.start()
+    t0 = clock.now
+    work = [300_000, 1_700_000, 100_000, 200_000, 900_000] * 200  # some frames overrun
+    for k, w in enumerate(work, start=1):
+        slot = pacer.next_slot()
+        assert slot.start_ns == t0 + (k - 1) * PERIOD
+        assert slot.deadline_ns == slot.start_ns + PERIOD
+        assert slot.woke_ns >= slot.start_ns
+        clock.now += w
+    # After 1000 frames the schedule is exactly 1000 periods on: no accumulated drift.
+    assert pacer.next_slot().start_ns == t0 + len(work) * PERIOD
+    assert pacer.resyncs == 0
+
+
+def test_pacer_catches_up_without_sleeping_after_an_overrun() -> None:
+    clock = FakeClock()
+    pacer = DeadlinePacer(period_ns=PERIOD, clock=clock, sleep=clock.sleep)
+    pacer.start()
+    pacer.next_slot()
+    clock.now += 3 * PERIOD + 100  # a 3-period stall
+    n_sleeps = len(clock.sleeps)
+    late = [pacer.next_slot() for _ in range(3)]
+    assert len(clock.sleeps) == n_sleeps  # the late frames run back to back
+    assert all(s.woke_ns > s.deadline_ns - PERIOD for s in late)
+    slot = pacer.next_slot()  # back on schedule: sleeps until its start
+    assert len(clock.sleeps) == n_sleeps + 1
+    assert slot.woke_ns == slot.start_ns
+
+
+def test_pacer_reanchors_after_a_long_stall() -> None:
+    clock = FakeClock()
+    pacer = DeadlinePacer(period_ns=PERIOD, max_backlog=10, clock=clock, sleep=clock.sleep)
+    pacer.start()
+    pacer.next_slot()
+    clock.now += 50 * PERIOD
+    slot = pacer.next_slot()
+    assert pacer.resyncs == 1
+    assert slot.start_ns == clock.now
+    assert pacer.next_slot().start_ns == slot.start_ns + PERIOD
+
+
+def test_pacer_rejects_bad_arguments() -> None:
+    with pytest.raises(PacingError, match="period_ns=0"):
+        DeadlinePacer(period_ns=0)
+    with pytest.raises(PacingError, match="max_backlog=0"):
+        DeadlinePacer(period_ns=PERIOD, max_backlog=0)
+
+
+def test_real_clock_pacer_keeps_the_mean_period() -> None:
+    """Against the real monotonic clock: 50 frames take 50 periods of 2 ms, not more.
+
+    Behaviour, not speed: the absolute schedule means the total cannot exceed n * period by more
+    than one late wake-up, whatever the sleep jitter.
+    """
+    pacer = DeadlinePacer(period_ns=2 * PERIOD)
+    t0 = time.monotonic_ns()
+    pacer.start(at_ns=t0)
+    for _ in range(50):
+        slot = pacer.next_slot()
+    assert slot.start_ns - t0 == 49 * 2 * PERIOD
+    assert time.monotonic_ns() - t0 >= 49 * 2 * PERIOD  # it really waited for the schedule
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "reason"),
+    [
+        ({"torque": [math.nan, 1.0]}, RejectReason.NON_FINITE),
+        ({"torque": [1.0, math.inf]}, RejectReason.NON_FINITE),
+        ({"torque": [-0.5, 1.0]}, RejectReason.NEGATIVE),
+        ({"torque": [1.0, 50.1]}, RejectReason.ABOVE_MAX),
+        ({"command_type": 7}, RejectReason.BAD_TYPE),
+    ],
+)
+def test_bad_commands_are_rejected_with_their_reason(kwargs: dict, reason: RejectReason) -> None:
+    args = {"enable": True, "command_type": TYPE_TORQUE, "torque": [1.0, 2.0], "max_torque": 50.0}
+    args.update(kwargs)
+    verdict = check_brake_command(**args)
+    assert not verdict.accepted
+    assert verdict.reason is reason
+    assert verdict.detail
+
+
+def test_good_commands() -> None:
+    ok = check_brake_command(
+        enable=True, command_type=TYPE_TORQUE, torque=[0.0, 50.0], max_torque=50.0
+    )
+    assert ok.accepted and ok.torque == (0.0, 50.0)
+    # Release and disabled commands release whatever their torque fields hold (NaN included).
+    for verdict in (
+        check_brake_command(
+            enable=True, command_type=TYPE_RELEASE, torque=[math.nan] * 2, max_torque=1.0
+        ),
+        check_brake_command(
+            enable=False, command_type=TYPE_TORQUE, torque=[99.0, 99.0], max_torque=1.0
+        ),
+    ):
+        assert verdict.accepted and verdict.torque == (0.0, 0.0)
+    hold = check_brake_command(
+        enable=True, command_type=TYPE_HOLD, torque=[0.0, 0.0], max_torque=1.0
+    )
+    assert hold.accepted and hold.hold
+
+
+def _cmd(t0: float, t1: float) -> object:
+    return check_brake_command(
+        enable=True, command_type=TYPE_TORQUE, torque=[t0, t1], max_torque=100.0
+    )
+
+
+@pytest.mark.parametrize("safe_state", list(SafeState))
+def test_arbiter_safe_state_after_timeout_and_recovery(safe_state: SafeState) -> None:
+    dt = 0.001
+    arbiter = BrakeArbiter(timeout=0.005, safe_state=safe_state)
+    assert np.array_equal(arbiter.torque_at(0.0), [0.0, 0.0])
+    assert arbiter.state is CommandState.NO_COMMAND
+    arbiter.offer(_cmd(10.0, 20.0), now=0.0)  # type: ignore[arg-type]
+    t = 0.0
+    for k in range(1, 6):  # ages 1..5 ms: fresh (the timeout itself is still fresh)
+        t = k * dt
+        assert np.array_equal(arbiter.torque_at(t), [10.0, 20.0]), k
+        assert arbiter.state is CommandState.FRESH
+    t = 6 * dt  # age 6 ms > 5 ms: stale
+    applied = arbiter.torque_at(t).copy()
+    assert arbiter.state is CommandState.STALE
+    expected = [0.0, 0.0] if safe_state is SafeState.RELEASE else [10.0, 20.0]
+    assert np.array_equal(applied, expected)
+    assert np.array_equal(arbiter.torque_at(7 * dt), expected)
+    assert arbiter.stale_events == 1
+    arbiter.offer(_cmd(3.0, 4.0), now=8 * dt)  # type: ignore[arg-type]
+    assert np.array_equal(arbiter.torque_at(8 * dt), [3.0, 4.0])
+    assert arbiter.state is CommandState.FRESH
+    assert arbiter.recoveries == 1
+
+
+def test_arbiter_counts_rejections_and_keeps_the_last_valid_command() -> None:
+    arbiter = BrakeArbiter(timeout=0.01, safe_state=SafeState.RELEASE)
+    arbiter.offer(_cmd(5.0, 5.0), now=0.0)  # type: ignore[arg-type]
+    bad = check_brake_command(
+        enable=True, command_type=TYPE_TORQUE, torque=[math.nan, 1.0], max_torque=10.0
+    )
+    assert not arbiter.offer(bad, now=0.002)
+    assert arbiter.rejected[RejectReason.NON_FINITE] == 1
+    assert arbiter.rejected_total == 1
+    # A rejected command does not refresh the watchdog: still stale after the timeout.
+    assert np.array_equal(arbiter.torque_at(0.005), [5.0, 5.0])
+    arbiter.torque_at(0.0111)
+    assert arbiter.state is CommandState.STALE
+
+
+def test_arbiter_hold_command_keeps_applied_torque() -> None:
+    arbiter = BrakeArbiter(timeout=0.01, safe_state=SafeState.RELEASE)
+    arbiter.offer(_cmd(7.0, 8.0), now=0.0)  # type: ignore[arg-type]
+    arbiter.torque_at(0.001)
+    hold = check_brake_command(
+        enable=True, command_type=TYPE_HOLD, torque=[0.0, 0.0], max_torque=10.0
+    )
+    arbiter.offer(hold, now=0.002)
+    assert np.array_equal(arbiter.torque_at(0.002), [7.0, 8.0])
+
+
+def test_arbiter_rejects_bad_timeout() -> None:
+    with pytest.raises(PacingError, match="timeout=0"):
+        BrakeArbiter(timeout=0.0, safe_state=SafeState.HOLD)
+
+
+def _raw(seq: int, stamp: int = 0) -> RawBrakeCommand:
+    return RawBrakeCommand(
+        stamp_ns=stamp,
+        state_sequence=seq,
+        enable=True,
+        command_type=0,
+        torque=(1.0, 1.0),
+        received_ns=0,
+    )
+
+
+def test_mailbox_drains_in_order_and_bounds_its_size() -> None:
+    box = CommandMailbox(capacity=3)
+    for seq in range(1, 6):
+        box.put(_raw(seq))
+    assert [c.state_sequence for c in box.drain()] == [3, 4, 5]
+    assert box.dropped == 2
+    assert box.drain() == []
+
+
+def test_mailbox_waits_for_the_answer_to_a_frame() -> None:
+    box = CommandMailbox()
+    box.put(_raw(1))
+    assert not box.wait_for_answer(sequence=2, stamp_ns=2_000_000, timeout=0.01)
+
+    def answer_later() -> None:
+        time.sleep(0.02)
+        box.put(_raw(0, stamp=2_000_000))  # answers by stamp, sequence unknown
+
+    thread = threading.Thread(target=answer_later)
+    thread.start()
+    assert box.wait_for_answer(sequence=2, stamp_ns=2_000_000, timeout=5.0)
+    thread.join()
+    box.close()
+    assert not box.wait_for_answer(sequence=99, stamp_ns=1, timeout=5.0)
+
+
+def test_histogram_quantiles_against_numpy() -> None:
+    rng = np.random.default_rng(3)
+    values = rng.integers(0, 3_000_000, size=5000)
+    hist = LatencyHistogram(bin_ns=1000, max_ns=2_000_000)
+    for v in values:
+        hist.add(int(v))
+    for q in (0.5, 0.9, 0.99):
+        exact = float(np.quantile(values, q, method="inverted_cdf"))
+        got = hist.quantile(q)
+        if exact < 2_000_000:
+            assert exact <= got <= exact + 1000  # upper edge of the bin holding the quantile
+        else:
+            assert got == values.max()
+    assert math.isnan(LatencyHistogram().quantile(0.5))
+    hist.reset()
+    assert hist.count == 0
