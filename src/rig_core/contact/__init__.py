@@ -1,0 +1,29 @@
+"""Wheel-roller contact mechanics: geometry, Hertz, Kalker, Polach, FASTSIM (ROS-free).
+
+The hot kernel is :func:`rig_core.contact.kernels.wheel_roller_coupling`; the facade
+:class:`ContactModel` builds its arrays once from ``config/contact.yaml``.
+"""
+
+from rig_core.contact.errors import ContactConfigError
+from rig_core.contact.model import (
+    ContactConfig,
+    ContactModel,
+    ContactPointResult,
+    ContactResult,
+    FrictionSet,
+    WheelsetState,
+    load_contact_config,
+    pack_params,
+)
+
+__all__ = [
+    "ContactConfig",
+    "ContactConfigError",
+    "ContactModel",
+    "ContactPointResult",
+    "ContactResult",
+    "FrictionSet",
+    "WheelsetState",
+    "load_contact_config",
+    "pack_params",
+]

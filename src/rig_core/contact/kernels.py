@@ -1,0 +1,332 @@
+"""Numba kernels of the wheel-roller contact (flat float64 arrays, SI units, no allocation).
+
+Everything here trusts its inputs: validation is done once by the facade
+(:mod:`rig_core.contact.model`). Conventions (see ``docs/contact.md``):
+
+* rig axes x forward, y left, z up; the rollers' top surfaces move backwards at
+  V = roller_omega * R_roller; the wheelset spin omega > 0 for forward running;
+* creepages are wheel-surface velocity minus roller-surface velocity at the contact point,
+  divided by |V| (floored by ``prm[P_V_FLOOR]``): nu_x = (V - omega r)/V, positive under braking;
+* the contact frame of the LEFT wheel is t1 = x, t2 = (0, cos g, sin g), n = (0, -sin g, cos g)
+  (right handed, n from the roller to the wheel, g the contact angle, positive when the normal
+  on the wheel leans towards the wheelset centre); the right wheel is computed as a mirror image
+  of the left one (y -> -y; polar vectors flip their y component, axial vectors their x and z);
+* creep forces act on the wheel and oppose the creepage (F_x ~ -G a b C11 nu_x);
+* spin creepage phi = (Omega_wheel - Omega_roller) . n / |V| [1/m].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rig_core.plant import CONTACT_FIELDS
+
+# --- wheelset kinematics vector ``ws`` -------------------------------------------------------
+WS_Y = 0  #: lateral displacement [m], positive left
+WS_Z = 1  #: vertical displacement [m], positive up, 0 = just touching
+WS_ROLL = 2  #: roll angle [rad], positive lifts the left side
+WS_YAW = 3  #: yaw angle [rad], positive turns the nose left
+WS_VX = 4  #: longitudinal velocity [m/s]
+WS_VY = 5  #: lateral velocity [m/s]
+WS_VZ = 6  #: vertical velocity [m/s]
+WS_ROLL_RATE = 7  #: [rad/s]
+WS_YAW_RATE = 8  #: [rad/s]
+WS_SPIN = 9  #: spin rate omega about the axle [rad/s], > 0 forward
+N_WS = 10
+
+# --- packed parameters ``prm`` ----------------------------------------------------------------
+P_E = 0  #: Young's modulus [Pa] (both bodies)
+P_NU = 1  #: Poisson ratio [-]
+P_G = 2  #: shear modulus [Pa]
+P_MU0 = 3  #: Polach maximum friction coefficient mu0 [-]
+P_A = 4  #: Polach ratio of limit friction at infinite slip velocity to mu0 [-]
+P_B = 5  #: Polach exponential friction decrease rate [s/m]
+P_KA = 6  #: Polach reduction factor in the area of adhesion [-]
+P_KS = 7  #: Polach reduction factor in the area of slip [-]
+P_R0 = 8  #: nominal wheel rolling radius [m]
+P_B0 = 9  #: lateral distance of the nominal tread contact point from the wheelset centre [m]
+P_R_ROLLER = 10  #: nominal roller radius (defines V = roller_omega * R_roller) [m]
+P_DAMP_N = 11  #: normal contact damping [N s/m]
+P_V_FLOOR = 12  #: creepage reference speed floor [m/s]
+N_PRM = 13
+
+# --- geometry table ``geom[point, field, iy]`` (LEFT wheel on its roller) -------------------------
+G_VALID = 0  #: 1 when this point exists at this lateral displacement, else 0
+G_GAP = 1  #: vertical gap at wheelset z = 0, roll = 0 [m] (negative = interpenetration)
+G_YW = 2  #: lateral coordinate of the contact point from the wheelset centre [m]
+G_YPROF = 3  #: contact point on the wheel profile from the tape circle, + towards flange [m]
+G_RW = 4  #: wheel rolling radius [m]
+G_GAMMA = 5  #: contact angle [rad]
+G_RR = 6  #: roller radius at the contact point [m]
+G_CH = 7  #: Hertz constant, N = C_H * delta^1.5 [N/m^1.5]
+G_AC = 8  #: a = G_AC * N^(1/3), rolling direction [m/N^(1/3)]
+G_BC = 9  #: b = G_BC * N^(1/3), lateral [m/N^(1/3)]
+G_C11 = 10  #: Kalker C11 [-]
+G_C22 = 11  #: Kalker C22 [-]
+G_C23 = 12  #: Kalker C23 [-]
+N_GEOM = 13
+
+# --- output load vector ------------------------------------------------------------------------
+L_FX = 0
+L_FY = 1
+L_FZ = 2
+L_MX = 3
+L_MY = 4
+L_MZ = 5
+N_LOAD = 6
+
+# --- columns of out_contact (as rig_core.plant.CONTACT_FIELDS) ------------------------------------
+CF_ACTIVE = CONTACT_FIELDS.index("active")
+CF_N = CONTACT_FIELDS.index("normal_force")
+CF_FX = CONTACT_FIELDS.index("creep_force_longitudinal")
+CF_FY = CONTACT_FIELDS.index("creep_force_lateral")
+CF_MSPIN = CONTACT_FIELDS.index("spin_moment")
+CF_NUX = CONTACT_FIELDS.index("creepage_longitudinal")
+CF_NUY = CONTACT_FIELDS.index("creepage_lateral")
+CF_PHI = CONTACT_FIELDS.index("spin_creepage")
+CF_ADH = CONTACT_FIELDS.index("adhesion_coefficient")
+CF_MU = CONTACT_FIELDS.index("friction_coefficient")
+CF_YPROF = CONTACT_FIELDS.index("lateral_position")
+CF_GAMMA = CONTACT_FIELDS.index("contact_angle")
+CF_RW = CONTACT_FIELDS.index("rolling_radius")
+CF_A = CONTACT_FIELDS.index("semi_axis_a")
+CF_B = CONTACT_FIELDS.index("semi_axis_b")
+N_CF = len(CONTACT_FIELDS)
+
+_PI = math.pi
+
+
+@njit(cache=True)
+def friction_coefficient(mu0: float, a_ratio: float, b_rate: float, slip_velocity: float) -> float:
+    """Polach (2005) friction falling with slip velocity: mu0 ((1 - A) exp(-B w) + A)."""
+    return mu0 * ((1.0 - a_ratio) * math.exp(-b_rate * abs(slip_velocity)) + a_ratio)
+
+
+@njit(cache=True)
+def polach_force(  # noqa: PLR0917 (numba kernels take positional scalars)
+    nu_x: float,
+    nu_y: float,
+    phi: float,
+    q: float,
+    a: float,
+    b: float,
+    c11: float,
+    c22: float,
+    c23: float,
+    g_mod: float,
+    mu: float,
+    k_a: float,
+    k_s: float,
+) -> tuple[float, float]:
+    """Polach creep forces (O. Polach, Wear 258 (2005) 992-1000; VSD 33 suppl. (1999) 728-739).
+
+    Args: creepages nu_x, nu_y [-] and spin phi [1/m] (wheel relative to roller), normal force
+    q [N], semi-axes a (rolling direction), b [m], Kalker coefficients, shear modulus g_mod [Pa],
+    friction coefficient mu, reduction factors k_a >= k_s.
+
+    Returns: (F_x, F_y) [N], the creep force on the wheel, opposing the creepage.
+
+    Polach writes forces that point along the creepage; we return their negatives. Deviation:
+    the direction cosines inside C_jj use the spin-corrected creepage (nu_x, nu_yC)/s_C instead
+    of (nu_x, nu_y)/s, which is the same without spin and stays defined for pure spin. As a
+    safeguard the tangential resultant (translational plus spin part) is limited to mu q.
+    """
+    if q <= 0.0 or mu <= 0.0:
+        return 0.0, 0.0
+    syc = nu_y + phi * a
+    if abs(syc) <= abs(nu_y):
+        syc = nu_y
+    sc = math.sqrt(nu_x * nu_x + syc * syc)
+    if sc <= 1e-300:
+        return 0.0, 0.0
+    cx = c11 * nu_x / sc
+    cy = c22 * syc / sc
+    cjj = math.sqrt(cx * cx + cy * cy)
+    eps = _PI * g_mod * a * b * cjj * sc / (4.0 * q * mu)
+    ke = k_a * eps
+    f = 2.0 * q * mu / _PI * (ke / (1.0 + ke * ke) + math.atan(k_s * eps))
+    fx = f * nu_x / sc
+    fy = f * nu_y / sc
+    if phi != 0.0:
+        ksf = 1.0 + 6.3 * (1.0 - math.exp(-a / b))
+        em = 8.0 / 3.0 * g_mod * b * math.sqrt(a * b) * c23 * abs(syc) / (q * mu * ksf)
+        if em < 1e5:
+            e2 = em * em
+            d = (e2 - 1.0) / (e2 + 1.0)
+            one_m_d2 = 4.0 * e2 / ((e2 + 1.0) * (e2 + 1.0))
+            km = (
+                em * (d * d * d / 3.0 - d * d / 2.0 + 1.0 / 6.0)
+                - math.sqrt(one_m_d2 * one_m_d2 * one_m_d2) / 3.0
+            )
+        else:
+            km = -2.0 / (3.0 * em * em * em)  # asymptote, K_M -> 0
+        fy += -9.0 / 16.0 * a * q * mu * km * ksf * phi / sc
+    ft = math.sqrt(fx * fx + fy * fy)
+    lim = mu * q
+    if ft > lim:
+        fx *= lim / ft
+        fy *= lim / ft
+    return -fx, -fy
+
+
+@njit(cache=True)
+def wheel_roller_coupling(  # noqa: PLR0917
+    geom: np.ndarray,
+    y_min: float,
+    dy: float,
+    side: int,
+    n_points: int,
+    ws: np.ndarray,
+    roller_omega: float,
+    prm: np.ndarray,
+    out_load: np.ndarray,
+    out_contact: np.ndarray,
+) -> float:
+    """One wheel on its roller: Hertz normal force, Polach creep forces, load on the wheelset.
+
+    Args:
+        geom: float64[3, N_GEOM, n_y] geometry table of the LEFT wheel over wheelset lateral
+            displacement y = y_min + i * dy.
+        y_min, dy: grid of the table [m].
+        side: 0 left wheel, 1 right wheel (mirrored table).
+        n_points: contact points evaluated, rows 0 .. n_points-1 of geom (1 or 3).
+        ws: float64[N_WS] wheelset kinematics (WS_* indices).
+        roller_omega: roller spin rate [rad/s] (> 0 moves its top surface backwards).
+        prm: float64[N_PRM] packed parameters (P_* indices).
+        out_load: float64[6], overwritten: Fx, Fy, Fz [N], Mx, My, Mz [N m] on the wheelset at
+            its centre in rig axes; d(omega)/dt = My / I_spin.
+        out_contact: float64[3, N_CONTACT_FIELDS], overwritten (columns as CONTACT_FIELDS).
+
+    Returns:
+        torque on the roller about its spin axis [N m]; d(roller_omega)/dt = torque / I_roller.
+    """
+    sgn = 1.0 if side == 0 else -1.0
+    y = sgn * ws[WS_Y]
+    z = ws[WS_Z]
+    roll = sgn * ws[WS_ROLL]
+    yaw = sgn * ws[WS_YAW]
+    vx = ws[WS_VX]
+    vy = sgn * ws[WS_VY]
+    vz = ws[WS_VZ]
+    roll_rate = sgn * ws[WS_ROLL_RATE]
+    yaw_rate = sgn * ws[WS_YAW_RATE]
+    spin = ws[WS_SPIN]
+
+    g_mod = prm[P_G]
+    v_ref = abs(roller_omega * prm[P_R_ROLLER])
+    v_ref = max(v_ref, prm[P_V_FLOOR])
+    inv_v = 1.0 / v_ref
+
+    n_y = geom.shape[2]
+    xi = (y - y_min) / dy
+    i0 = math.floor(xi)
+    if i0 < 0:
+        i0 = 0
+    elif i0 > n_y - 2:
+        i0 = n_y - 2
+    t = xi - i0
+    if t < 0.0:
+        t = 0.0
+    elif t > 1.0:
+        t = 1.0
+    i1 = i0 + 1
+    u = 1.0 - t
+
+    for k in range(N_LOAD):
+        out_load[k] = 0.0
+    for p in range(out_contact.shape[0]):
+        for k in range(out_contact.shape[1]):
+            out_contact[p, k] = 0.0
+
+    fx_t = 0.0
+    fy_t = 0.0
+    fz_t = 0.0
+    mx_t = 0.0
+    my_t = 0.0
+    mz_t = 0.0
+    torque_roller = 0.0
+
+    for p in range(n_points):
+        if geom[p, G_VALID, i0] < 0.5 or geom[p, G_VALID, i1] < 0.5:
+            continue
+        g0 = geom[p, G_GAP, i0]
+        g1 = geom[p, G_GAP, i1]
+        gap = u * g0 + t * g1
+        slope = (g1 - g0) / dy
+        yw = u * geom[p, G_YW, i0] + t * geom[p, G_YW, i1]
+        r = u * geom[p, G_RW, i0] + t * geom[p, G_RW, i1]
+        gam = u * geom[p, G_GAMMA, i0] + t * geom[p, G_GAMMA, i1] + roll
+        delta_v = -(z + roll * yw) - gap
+        if delta_v <= 0.0:
+            continue
+        sg = math.sin(gam)
+        cg = math.cos(gam)
+        pen = delta_v * cg
+        pen_rate = (-(vz + roll_rate * yw) - slope * vy) * cg
+        ch = u * geom[p, G_CH, i0] + t * geom[p, G_CH, i1]
+        nf = ch * pen * math.sqrt(pen) + prm[P_DAMP_N] * pen_rate
+        if nf <= 0.0:
+            continue
+        rr = u * geom[p, G_RR, i0] + t * geom[p, G_RR, i1]
+        n3 = nf ** (1.0 / 3.0)
+        a = (u * geom[p, G_AC, i0] + t * geom[p, G_AC, i1]) * n3
+        b = (u * geom[p, G_BC, i0] + t * geom[p, G_BC, i1]) * n3
+        c11 = u * geom[p, G_C11, i0] + t * geom[p, G_C11, i1]
+        c22 = u * geom[p, G_C22, i0] + t * geom[p, G_C22, i1]
+        c23 = u * geom[p, G_C23, i0] + t * geom[p, G_C23, i1]
+
+        # slip velocity of the wheel surface relative to the roller surface (mirrored frame)
+        dvx = vx - yaw_rate * yw - spin * r + roller_omega * rr
+        dvy = vy + roll_rate * r - spin * r * yaw
+        dvz = vz + roll_rate * yw
+        nu_x = dvx * inv_v
+        nu_y = (dvy * cg + dvz * sg) * inv_v
+        # relative angular velocity wheel - roller; roller omega vector = (0, -roller_omega, 0)
+        rel_y = spin + roller_omega
+        rel_z = spin * roll + yaw_rate
+        phi = (-rel_y * sg + rel_z * cg) * inv_v
+
+        w_slip = v_ref * math.sqrt(nu_x * nu_x + nu_y * nu_y)
+        mu = friction_coefficient(prm[P_MU0], prm[P_A], prm[P_B], w_slip)
+        fxc, fyc = polach_force(
+            nu_x, nu_y, phi, nf, a, b, c11, c22, c23, g_mod, mu, prm[P_KA], prm[P_KS]
+        )
+
+        fx = fxc
+        fy = fyc * cg - nf * sg
+        fz = fyc * sg + nf * cg
+        fx_t += fx
+        fy_t += fy
+        fz_t += fz
+        # moment about the wheelset centre of the force at (0, yw, -r)
+        mx_t += yw * fz + r * fy
+        my_t += -r * fx
+        mz_t += -yw * fx
+        torque_roller += rr * fx
+
+        out_contact[p, CF_ACTIVE] = 1.0
+        out_contact[p, CF_N] = nf
+        out_contact[p, CF_FX] = fxc
+        out_contact[p, CF_FY] = sgn * fyc
+        out_contact[p, CF_MSPIN] = 0.0
+        out_contact[p, CF_NUX] = nu_x
+        out_contact[p, CF_NUY] = sgn * nu_y
+        out_contact[p, CF_PHI] = sgn * phi
+        out_contact[p, CF_ADH] = math.sqrt(fxc * fxc + fyc * fyc) / nf
+        out_contact[p, CF_MU] = mu
+        out_contact[p, CF_YPROF] = u * geom[p, G_YPROF, i0] + t * geom[p, G_YPROF, i1]
+        out_contact[p, CF_GAMMA] = gam
+        out_contact[p, CF_RW] = r
+        out_contact[p, CF_A] = a
+        out_contact[p, CF_B] = b
+
+    out_load[L_FX] = fx_t
+    out_load[L_FY] = sgn * fy_t
+    out_load[L_FZ] = fz_t
+    out_load[L_MX] = sgn * mx_t
+    out_load[L_MY] = my_t
+    out_load[L_MZ] = sgn * mz_t
+    return torque_roller
