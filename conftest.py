@@ -29,6 +29,16 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     os.environ["PYTHONUNBUFFERED"] = "1"
+    # pytest's importlib mode names a test file rig_tools/test/test_x.py "rig_tools.test.test_x"
+    # and would invent an empty "rig_tools" parent; importing the installed packages first
+    # makes the real ones the parents.
+    import importlib
+
+    for package in ("rig_sim", "rig_brake", "rig_tools"):
+        try:
+            importlib.import_module(package)
+        except ImportError:
+            pass  # not built yet: its own tests will say so
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
