@@ -5,6 +5,8 @@ The harness lives in test/rig_testing; this file only wires it into pytest.
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import os
 import sys
 from collections.abc import Iterator
@@ -32,13 +34,9 @@ def pytest_configure(config: pytest.Config) -> None:
     # pytest's importlib mode names a test file rig_tools/test/test_x.py "rig_tools.test.test_x"
     # and would invent an empty "rig_tools" parent; importing the installed packages first
     # makes the real ones the parents.
-    import importlib
-
     for package in ("rig_sim", "rig_brake", "rig_tools"):
-        try:
+        with contextlib.suppress(ImportError):  # not built yet: its own tests will say so
             importlib.import_module(package)
-        except ImportError:
-            pass  # not built yet: its own tests will say so
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
