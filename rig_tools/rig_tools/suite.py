@@ -1,0 +1,40 @@
+"""The node suite of one SIL run: which nodes, from which packages, with which parameter file.
+
+``rig up`` and the launch file ``launch/rig_suite.launch.py`` both start exactly this list, and
+a test checks the list against what the packages install.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+
+@dataclass(frozen=True)
+class SuiteNode:
+    """One node of the suite: started as ``ros2 run <package> <executable>``."""
+
+    key: str
+    package: str
+    executable: str
+    node_name: str
+
+
+SIMULATOR: Final = SuiteNode("sim", "rig_sim", "rig_sim_node", "rig_sim")
+CONTROLLER: Final = SuiteNode("brake", "rig_brake", "brake_controller", "brake_controller")
+MONITOR: Final = SuiteNode("monitor", "rig_tools", "timing_monitor", "timing_monitor")
+RECORDER: Final = SuiteNode("recorder", "rig_tools", "recorder", "recorder")
+
+#: Start order: the observers first so they see the first frame, the plant last.
+SUITE: Final = (RECORDER, MONITOR, CONTROLLER, SIMULATOR)
+
+#: The suite's parameter file, one section per node name, installed with rig_tools.
+SUITE_PARAMS_NAME: Final = "suite.yaml"
+
+
+def suite_params_file() -> Path:
+    """The installed default parameter file of the suite."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("rig_tools")) / "config" / SUITE_PARAMS_NAME
