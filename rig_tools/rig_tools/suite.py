@@ -38,3 +38,29 @@ def suite_params_file() -> Path:
     from ament_index_python.packages import get_package_share_directory
 
     return Path(get_package_share_directory("rig_tools")) / "config" / SUITE_PARAMS_NAME
+
+
+def node_overrides(
+    *, scenario: object, mode: object, variant: object, duration: object, run_dir: object
+) -> dict[str, dict[str, object]]:
+    """Per-node parameters a run sets on top of the suite file, keyed by ``SuiteNode.key``.
+
+    Values may be plain values (``rig up``) or launch substitutions (the launch file); paths
+    are joined with ``/`` as text so both work.
+    """
+    return {
+        SIMULATOR.key: {
+            "scenario": scenario,
+            "mode": mode,
+            "variant": variant,
+            "duration": duration,
+        },
+        MONITOR.key: {"summary_path": _join(run_dir, "timing_summary.json")},
+        RECORDER.key: {"output": _join(run_dir, "bag")},
+    }
+
+
+def _join(directory: object, name: str) -> object:
+    if isinstance(directory, (str, Path)):
+        return str(Path(directory) / name)
+    return [directory, "/" + name]  # a launch substitution list
