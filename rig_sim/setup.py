@@ -24,7 +24,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # ENTRY POINTS
+            "rig_sim_node = rig_sim.sim_node:main",
         ],
     },
 )

@@ -237,6 +237,10 @@ class CommandState(enum.Enum):
     STALE = "stale"  # older than the timeout: the safe state is applied
 
 
+#: Time of the last valid command after :meth:`BrakeArbiter.expire` (older than any timeout).
+_EXPIRED = -1.0e300
+
+
 class BrakeArbiter:
     """Decides the brake torque of each frame from the valid commands and their age.
 
@@ -284,6 +288,11 @@ class BrakeArbiter:
             self._commanded[0] = verdict.torque[0]
             self._commanded[1] = verdict.torque[1]
         return True
+
+    def expire(self) -> None:
+        """Make the current command stale at once (a lockstep answer that never came)."""
+        if self._last_valid_time != -math.inf:
+            self._last_valid_time = _EXPIRED  # any age is > timeout
 
     def torque_at(self, now: float) -> npt.NDArray[np.float64]:
         """The torque to apply for the frame at plant time ``now`` [s] (updates :attr:`state`).

@@ -264,3 +264,17 @@ def test_histogram_quantiles_against_numpy() -> None:
     assert math.isnan(LatencyHistogram().quantile(0.5))
     hist.reset()
     assert hist.count == 0
+
+
+def test_arbiter_expire_forces_the_safe_state_until_the_next_command() -> None:
+    arbiter = BrakeArbiter(timeout=10.0, safe_state=SafeState.RELEASE)
+    arbiter.expire()  # nothing to expire yet
+    arbiter.torque_at(0.0)
+    assert arbiter.state is CommandState.NO_COMMAND
+    arbiter.offer(_cmd(2.0, 2.0), now=0.0)  # type: ignore[arg-type]
+    arbiter.torque_at(0.001)
+    arbiter.expire()
+    assert np.array_equal(arbiter.torque_at(0.002), [0.0, 0.0])
+    assert arbiter.state is CommandState.STALE
+    arbiter.offer(_cmd(1.0, 1.0), now=0.003)  # type: ignore[arg-type]
+    assert np.array_equal(arbiter.torque_at(0.003), [1.0, 1.0])

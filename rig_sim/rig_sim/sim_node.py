@@ -1,0 +1,664 @@
+"""``rig_sim_node``: the core multibody model behind the rig_msgs topic contract.
+
+Threads:
+    * the **loop thread** owns the model; per 1 ms frame it takes the latest valid brake
+      command, advances the model one frame (four 0.25 ms steps inside the model) and publishes
+      the frame's messages, all stamped with the simulated time of the frame;
+    * an **executor thread** (EventsExecutor) does only I/O: it copies incoming commands, friction
+      changes and forces into thread-safe hand-overs, serves the services and publishes the
+      periodic /diagnostics;
+    * the **main thread** waits for SIGINT/SIGTERM (or the end of a run with
+      ``exit_when_done``) and shuts everything down in order.
+
+Life cycle (plain methods, ``main`` runs them in order, like a lifecycle node that auto-activates):
+``configure()`` declares and checks the parameters, builds the model and the I/O (a bad
+parameter raises :class:`~rig_sim.config.ConfigError` before anything is published);
+``activate()`` starts the loop; ``deactivate()`` stops it.
+
+Topics, QoS and semantics: docs/interfaces.md and docs/rig_sim.md.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from rig_core.pacing import (
+    BrakeArbiter,
+    CommandMailbox,
+    CommandState,
+    DeadlinePacer,
+    LatencyHistogram,
+    RawBrakeCommand,
+    RejectReason,
+    check_brake_command,
+)
+from rig_core.plant import N_ROLLERS, FrameOutput
+from rig_core.plant import FrictionCondition as PlantFriction
+from rig_msgs.msg import BrakeCommand, ExternalForce, FrictionCondition
+from rig_msgs.srv import ApplyForce, SetFriction
+from rig_sim.config import ConfigError, Mode, SimConfig, declare_config
+from rig_sim.frame_messages import FrameMessages
+from rig_tools import contract, diagnostics
+
+NODE_NAME = "rig_sim"
+STATUS_NAME = "rig_sim: plant"
+SET_FRICTION_SERVICE = "/rig_sim/set_friction"
+APPLY_FORCE_SERVICE = "/rig_sim/apply_force"
+
+_NS = 1_000_000_000
+#: Diagnostic levels as ints (rig_tools.diagnostics.OK etc. are the message's bytes constants,
+#: while rig_tools.diagnostics.status() takes an int).
+_OK, _WARN, _ERROR = 0, 1, 2
+#: Frames whose publish time is kept for the loop-latency match (a ring indexed by sequence).
+_PUBLISH_RING = 4096
+#: A frame is "late" when it is published more than this fraction of the period after its
+#: deadline (the issue's 10 % criterion).
+LATE_FRACTION = 0.1
+
+
+class RigSimNode(Node):
+    """The simulator node (see the module docstring for threads and life cycle)."""
+
+    def __init__(
+        self,
+        *,
+        model_factory: Callable[[SimConfig], tuple[Any, Any]] | None = None,
+        scenario_names: tuple[str, ...] | None = None,
+        context: Any = None,
+        parameter_overrides: list[Any] | None = None,
+    ) -> None:
+        """Args:
+        model_factory: builds ``(model, scenario)`` from the configuration (tests inject a
+            small fake plant; None: the core's RigModel and scenario).
+        scenario_names: allowed scenario names with a ``model_factory``.
+        context: rclpy context (None: the default one).
+        parameter_overrides: ``rclpy.parameter.Parameter`` values (tests).
+        """
+        super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides)
+        self._model_factory = model_factory
+        self._scenario_names = scenario_names
+        self.cfg: SimConfig | None = None
+        self._stop = threading.Event()
+        self.finished = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._diag_lock = threading.Lock()
+
+    # ---------------------------------------------------------------------------------------
+    # configure / activate / deactivate
+    # ---------------------------------------------------------------------------------------
+    def configure(self) -> None:
+        """Declare and check parameters, build the model and the I/O. Raises ConfigError."""
+        if self._model_factory is not None:
+            cfg = declare_config(self, scenarios=self._scenario_names)
+            self.model, self.scenario = self._model_factory(cfg)
+        else:
+            from rig_core.model import RigModel, list_scenarios, load_parameters, load_scenario
+
+            cfg = declare_config(self, scenarios=tuple(list_scenarios()))
+            try:
+                params = load_parameters(cfg.model_parameters or None)
+                self.scenario = load_scenario(cfg.scenario)
+                self.model = RigModel(params=params, variant=cfg.variant, scenario=self.scenario)
+            except (ValueError, OSError, KeyError) as exc:
+                raise ConfigError(f"could not build the model: {exc}") from exc
+        if not math.isclose(self.model.frame_period, cfg.frame_period, rel_tol=1e-9):
+            raise ConfigError(
+                f"parameter frame_period={cfg.frame_period!r} invalid: allowed "
+                f"{self.model.frame_period!r} s, the model's step_size * steps_per_frame "
+                "(change the model_parameters file to change it)"
+            )
+        self.cfg = cfg
+        self.period_ns = round(cfg.frame_period * _NS)
+        self.steps_per_frame = int(self.model.steps_per_frame)
+        self.body_index = {name: i for i, name in enumerate(self.model.body_names)}
+        self.friction_sets = tuple(self.model.friction_set_names)
+        self._default_sets = _default_friction_sets(self.model)
+
+        self.arbiter = BrakeArbiter(timeout=cfg.command_timeout, safe_state=cfg.safe_state)
+        self.mailbox = CommandMailbox(capacity=256)
+        self._friction_requests: deque[tuple[int, int, str]] = deque()
+        self._force_requests: deque[tuple[int, np.ndarray, float]] = deque()
+        n_bodies = len(self.model.body_names)
+        self._op_force = np.zeros((n_bodies, 3))
+        self._op_force_end = np.full(n_bodies, -math.inf)
+        self._friction_override = np.full(N_ROLLERS, -1, dtype=np.int64)
+        self._custom_set = [""] * N_ROLLERS
+        self._friction_now = np.zeros(N_ROLLERS, dtype=np.int64)
+
+        # Loop statistics (written by the loop thread, read by the diagnostics timer).
+        self.frames = 0
+        self.late_frames = 0
+        self.overruns = 0
+        self.lockstep_timeouts = 0
+        self._lockstep_waiting_failed = False
+        self.sim_time = 0.0
+        self.fault = ""
+        self.loop_wall_s = 0.0
+        self.run_wall_s = 0.0
+        self.max_lateness_ns = 0
+        self._last_level: int | None = None
+        self._publish_ns = np.zeros(_PUBLISH_RING, dtype=np.int64)
+        self._publish_seq = np.zeros(_PUBLISH_RING, dtype=np.int64)
+        self.latency_total = LatencyHistogram(bin_ns=10_000, max_ns=200_000_000)
+        self.latency_window = LatencyHistogram(bin_ns=10_000, max_ns=200_000_000)
+        self.late_unmatched = 0
+
+        stream = QoSProfile(
+            reliability=contract.STREAM_QOS.reliability,
+            durability=contract.STREAM_QOS.durability,
+            history=contract.STREAM_QOS.history,
+            depth=cfg.stream_depth,
+        )
+        from rig_msgs.msg import ContactStates, RigState, StepTiming
+
+        self.pub_joint = self.create_publisher(JointState, contract.JOINT_STATES, stream)
+        self.pub_state = self.create_publisher(RigState, contract.RIG_STATE, stream)
+        self.pub_timing = self.create_publisher(StepTiming, contract.STEP_TIMING, stream)
+        self.pub_contacts = self.create_publisher(ContactStates, contract.CONTACTS, stream)
+        self.pub_diag = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, contract.COMMAND_QOS
+        )
+        self.pub_clock = None
+        if cfg.publish_clock and cfg.mode is not Mode.REALTIME:
+            self.pub_clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
+        self.sub_command = self.create_subscription(
+            BrakeCommand, contract.BRAKE_COMMAND, self._on_command, contract.COMMAND_QOS
+        )
+        self.create_subscription(
+            FrictionCondition,
+            contract.FRICTION_CONDITION,
+            self._on_friction,
+            contract.LATCHED_QOS,
+        )
+        self.create_subscription(
+            ExternalForce, contract.EXTERNAL_FORCE, self._on_force, contract.COMMAND_QOS
+        )
+        self.create_service(SetFriction, SET_FRICTION_SERVICE, self._srv_set_friction)
+        self.create_service(ApplyForce, APPLY_FORCE_SERVICE, self._srv_apply_force)
+        self.create_timer(1.0 / cfg.diagnostics_rate, self._publish_diagnostics)
+
+        points = 1 if cfg.variant == "realtime" else 3
+        self.msgs = FrameMessages(points_per_wheel=points)
+        # Compile and reset before the loop starts (numba JIT happens here, not in frame 1).
+        self._out0 = self.model.reset()
+        self.msgs.reset(self._out0)
+        self.get_logger().info(
+            f"configured: variant={cfg.variant} scenario={cfg.scenario} mode={cfg.mode.value} "
+            f"period={cfg.frame_period * 1e3:g} ms ({self.steps_per_frame} steps) "
+            f"command_timeout={cfg.command_timeout:g} s safe_state={cfg.safe_state.value} "
+            f"duration={cfg.duration:g} s"
+        )
+
+    def activate(self) -> None:
+        """Start the loop thread."""
+        assert self.cfg is not None, "configure() first"
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run_guarded, name="rig_sim_loop", daemon=True)
+        self._thread.start()
+
+    def deactivate(self, timeout: float = 5.0) -> None:
+        """Stop the loop thread (idempotent)."""
+        self._stop.set()
+        if self.cfg is not None:
+            self.mailbox.close()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+
+    # ---------------------------------------------------------------------------------------
+    # I/O callbacks (executor thread)
+    # ---------------------------------------------------------------------------------------
+    def _on_command(self, msg: BrakeCommand) -> None:
+        now = time.monotonic_ns()
+        stamp_ns = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
+        seq = int(msg.state_sequence)
+        if seq == 0 and stamp_ns > 0:
+            seq = round(stamp_ns / self.period_ns)  # stamps are k * period in this simulator
+        i = seq % _PUBLISH_RING
+        if seq > 0 and self._publish_seq[i] == seq:
+            latency = now - int(self._publish_ns[i])
+            self.latency_total.add(latency)
+            self.latency_window.add(latency)
+        torque = msg.torque
+        self.mailbox.put(
+            RawBrakeCommand(
+                stamp_ns=stamp_ns,
+                state_sequence=int(msg.state_sequence),
+                enable=bool(msg.enable),
+                command_type=int(msg.command_type),
+                torque=(float(torque[0]), float(torque[1])),
+                received_ns=now,
+            )
+        )
+
+    def _check_friction(self, wheel: int, condition: int, parameter_set: str) -> str:
+        if not -1 <= wheel < N_ROLLERS:
+            return f"wheel={wheel} out of range: -1 (all) or 0..{N_ROLLERS - 1}"
+        if condition not in (c.value for c in PlantFriction):
+            return f"condition={condition} invalid: 0 (DRY), 1 (WET) or 2 (CUSTOM)"
+        if condition == PlantFriction.CUSTOM and parameter_set not in self.friction_sets:
+            allowed = ", ".join(self.friction_sets)
+            return f"parameter_set={parameter_set!r} invalid: one of {allowed}"
+        return ""
+
+    def _on_friction(self, msg: FrictionCondition) -> None:
+        error = self._check_friction(int(msg.wheel), int(msg.condition), msg.parameter_set)
+        if error:
+            self.get_logger().warning(f"friction condition rejected: {error}")
+            return
+        self._friction_requests.append((int(msg.wheel), int(msg.condition), msg.parameter_set))
+
+    def _srv_set_friction(self, req: Any, resp: Any) -> Any:
+        error = self._check_friction(int(req.wheel), int(req.condition), req.parameter_set)
+        if not error:
+            self._friction_requests.append((int(req.wheel), int(req.condition), req.parameter_set))
+        resp.success = not error
+        resp.message = error or "applied from the next frame"
+        return resp
+
+    def _check_force(self, body: str, force: Any, duration: float) -> str:
+        if body not in self.body_index:
+            return f"body={body!r} invalid: one of {', '.join(self.body_index)}"
+        if not all(math.isfinite(float(f)) for f in force):
+            return f"force={list(force)} not finite"
+        if not math.isfinite(duration):
+            return f"duration={duration} not finite"
+        return ""
+
+    def _queue_force(self, body: str, force: Any, duration: float) -> None:
+        vec = np.array([float(f) for f in force], dtype=np.float64)
+        self._force_requests.append((self.body_index[body], vec, float(duration)))
+
+    def _on_force(self, msg: ExternalForce) -> None:
+        error = self._check_force(msg.body, msg.force, float(msg.duration))
+        if error:
+            self.get_logger().warning(f"external force rejected: {error}")
+            return
+        self._queue_force(msg.body, msg.force, float(msg.duration))
+
+    def _srv_apply_force(self, req: Any, resp: Any) -> Any:
+        error = self._check_force(req.body, req.force, float(req.duration))
+        if not error:
+            self._queue_force(req.body, req.force, float(req.duration))
+        resp.success = not error
+        resp.message = error or "applied from the next frame"
+        return resp
+
+    # ---------------------------------------------------------------------------------------
+    # diagnostics (both threads; serialised by a lock)
+    # ---------------------------------------------------------------------------------------
+    def _level_and_message(self) -> tuple[int, str]:
+        if self.fault:
+            return _ERROR, f"integration stopped: {self.fault}"
+        if self.arbiter.state is CommandState.STALE:
+            safe = self.cfg.safe_state.value if self.cfg else "?"
+            if self._lockstep_waiting_failed:
+                return _WARN, f"lockstep answer timed out: safe state ({safe})"
+            return _WARN, f"brake command stale: safe state ({safe})"
+        if self._lockstep_waiting_failed:
+            return _WARN, "lockstep answer timed out"
+        if self.finished.is_set():
+            return _OK, f"run finished at t={self.sim_time:.3f} s"
+        if self.arbiter.state is CommandState.NO_COMMAND:
+            return _OK, "running, no brake command yet (brakes released)"
+        return _OK, "running"
+
+    def _publish_diagnostics(self) -> None:
+        if self.cfg is None:
+            return
+        with self._diag_lock:
+            level, message = self._level_and_message()
+            self._last_level = level
+            cfg = self.cfg
+            frames = self.frames
+            values: dict[str, object] = {
+                "mode": cfg.mode.value,
+                "variant": cfg.variant,
+                "scenario": cfg.scenario,
+                "sim_time": self.sim_time,
+                "frames": frames,
+                "command_state": self.arbiter.state.value,
+                "applied_torque_front": float(self.arbiter.applied[0]),
+                "applied_torque_rear": float(self.arbiter.applied[1]),
+                "commands_accepted": self.arbiter.accepted,
+                "commands_rejected": self.arbiter.rejected_total,
+                **{f"rejected_{r.value}": self.arbiter.rejected[r] for r in RejectReason},
+                "last_reject": self.arbiter.last_reject_detail,
+                "stale_events": self.arbiter.stale_events,
+                "recoveries": self.arbiter.recoveries,
+                "commands_dropped": self.mailbox.dropped,
+                "lockstep_timeouts": self.lockstep_timeouts,
+                "late_frames": self.late_frames,
+                "late_frame_pct": 100.0 * self.late_frames / frames if frames else 0.0,
+                "overruns": self.overruns,
+                "max_lateness_ms": self.max_lateness_ns * 1e-6,
+                "resyncs": self.pacer.resyncs if cfg.mode is Mode.REALTIME else 0,
+                "loop_latency_p50_ms": self.latency_window.quantile(0.5) * 1e-6,
+                "loop_latency_p99_ms": self.latency_window.quantile(0.99) * 1e-6,
+                "loop_latency_count": self.latency_total.count,
+                "loop_latency_total_p50_ms": self.latency_total.quantile(0.5) * 1e-6,
+                "loop_latency_total_p99_ms": self.latency_total.quantile(0.99) * 1e-6,
+                "loop_wall_s": self.loop_wall_s,
+                "real_time_factor": self.sim_time / self.loop_wall_s
+                if self.loop_wall_s > 0
+                else 0.0,
+                "finished": self.finished.is_set(),
+                "fault": self.fault,
+            }
+            self.latency_window.reset()
+            msg = diagnostics.array(
+                self.get_clock().now().to_msg(),
+                diagnostics.status(STATUS_NAME, level, message, values),
+            )
+            self.pub_diag.publish(msg)
+
+    def _diagnostics_on_change(self) -> None:
+        level, _ = self._level_and_message()
+        if level != self._last_level:
+            self._publish_diagnostics()
+
+    # ---------------------------------------------------------------------------------------
+    # the loop (loop thread)
+    # ---------------------------------------------------------------------------------------
+    def _run_guarded(self) -> None:
+        try:
+            self._run()
+        except Exception as exc:  # a bug in the loop: report, stop integrating, stay alive
+            self.fault = f"loop error: {type(exc).__name__}: {exc}"
+            self.get_logger().error(self.fault)
+            self._diagnostics_on_change()
+
+    def _apply_requests(self, now: float) -> None:
+        while self._friction_requests:
+            wheel, condition, name = self._friction_requests.popleft()
+            wheels = range(N_ROLLERS) if wheel < 0 else (wheel,)
+            for w in wheels:
+                self._friction_override[w] = condition
+                if condition == PlantFriction.CUSTOM:
+                    self._custom_set[w] = name
+                    self.model.set_friction_set(w, name)
+            self.get_logger().info(
+                f"t={now:.3f} s: friction of wheel {wheel} -> "
+                f"{PlantFriction(condition).name}{' ' + name if name else ''}"
+            )
+        while self._force_requests:
+            body, vec, duration = self._force_requests.popleft()
+            if duration <= 0.0:
+                self._op_force[body] = 0.0
+                self._op_force_end[body] = -math.inf
+            else:
+                self._op_force[body] = vec
+                self._op_force_end[body] = now + duration
+
+    def _friction_set_name(self) -> str:
+        names = []
+        for w in range(N_ROLLERS):
+            cond = int(self._friction_now[w])
+            if cond == PlantFriction.CUSTOM:
+                names.append(self._custom_set[w] or "custom")
+            else:
+                names.append(self._default_sets.get(cond, PlantFriction(cond).name.lower()))
+        return names[0] if len(set(names)) == 1 else ",".join(names)
+
+    def _wait_for_controller(self) -> None:
+        """Lockstep: wait until a command publisher and a state subscriber are matched."""
+        cfg = self.cfg
+        assert cfg is not None
+        deadline = time.monotonic() + cfg.lockstep_start_timeout
+        while not self._stop.is_set() and time.monotonic() < deadline:
+            if (
+                self.sub_command.get_publisher_count() > 0
+                and self.pub_joint.get_subscription_count() > 0
+            ):
+                time.sleep(0.2)  # let both directions finish matching
+                self.get_logger().info("lockstep: controller connected, starting")
+                return
+            time.sleep(0.02)
+        if not self._stop.is_set():
+            self.get_logger().warning(
+                f"lockstep: no controller after {cfg.lockstep_start_timeout:g} s, starting anyway"
+            )
+
+    def _run(self) -> None:
+        cfg = self.cfg
+        assert cfg is not None
+        model = self.model
+        msgs = self.msgs
+        arbiter = self.arbiter
+        period_ns = self.period_ns
+        dt = cfg.frame_period
+        late_ns = round(LATE_FRACTION * period_ns)
+        realtime = cfg.mode is Mode.REALTIME
+        lockstep = cfg.mode is Mode.LOCKSTEP
+        self.pacer = DeadlinePacer(period_ns=period_ns, max_backlog=cfg.max_backlog_frames)
+        stop = self._stop
+        out: FrameOutput = self._out0
+        t_prev = float(out.sim_time)
+        self.sim_time = t_prev
+        base_seq = int(out.sequence)  # 0 after reset
+        timing = msgs.timing
+        timing.period_ns = period_ns
+        timing.steps = self.steps_per_frame
+        if lockstep:
+            self._wait_for_controller()
+        self._diagnostics_on_change()
+        t_wall0 = time.monotonic_ns()
+        self.pacer.start(at_ns=t_wall0)
+        duration = cfg.duration
+        while not stop.is_set():
+            if realtime:
+                slot = self.pacer.next_slot()
+                woke = slot.woke_ns
+                deadline = slot.deadline_ns
+            else:
+                woke = time.monotonic_ns()
+                deadline = 0
+            # --- commands and operator inputs, at the start of the frame --------------------
+            for raw in self.mailbox.drain():
+                arbiter.offer(
+                    check_brake_command(
+                        enable=raw.enable,
+                        command_type=raw.command_type,
+                        torque=raw.torque,
+                        max_torque=cfg.max_brake_torque,
+                    ),
+                    now=t_prev,
+                )
+            torque = arbiter.torque_at(t_prev)
+            if self._friction_requests or self._force_requests:
+                self._apply_requests(t_prev)
+            inputs = self.scenario.inputs_at(t_prev)
+            inputs.brake_torque = torque.copy()
+            override = self._friction_override
+            friction = np.where(override >= 0, override, np.asarray(inputs.friction))
+            inputs.friction = friction.astype(np.int64)
+            self._friction_now[:] = friction
+            active = self._op_force_end > t_prev
+            if active.any():
+                extra = self._op_force * active[:, None]
+                base = inputs.external_force
+                inputs.external_force = extra if base is None else np.asarray(base) + extra
+            # --- the frame ------------------------------------------------------------------
+            t_model0 = time.monotonic_ns()
+            out = model.advance(1, inputs)
+            t_model1 = time.monotonic_ns()
+            if not out.healthy:
+                self.fault = out.fault or "model reported an unhealthy state"
+                self.get_logger().error(
+                    f"t={out.sim_time:.4f} s: numerical fault, integration stopped: {self.fault}"
+                )
+            seq = int(out.sequence) - base_seq
+            stamp_ns = round(float(out.sim_time) * _NS)
+            msgs.fill(
+                out,
+                stamp_ns=stamp_ns,
+                dt=dt,
+                friction=friction,
+                friction_set=self._friction_set_name(),
+            )
+            self.pub_joint.publish(msgs.joint_states)
+            self.pub_state.publish(msgs.state)
+            published = time.monotonic_ns()
+            i = seq % _PUBLISH_RING
+            self._publish_ns[i] = published
+            self._publish_seq[i] = seq
+            if seq % cfg.contact_rate_divider == 0:
+                msgs.fill_contacts(out, stamp_ns=stamp_ns)
+                self.pub_contacts.publish(msgs.contacts)
+            if self.pub_clock is not None:
+                msgs.fill_clock(stamp_ns)
+                self.pub_clock.publish(msgs.clock)
+            # --- timing of the frame --------------------------------------------------------
+            phases = out.phase_ns
+            timing.header.stamp.sec, timing.header.stamp.nanosec = divmod(stamp_ns, _NS)
+            timing.sequence = seq
+            timing.frame_start_ns = woke
+            timing.deadline_ns = deadline
+            now = time.monotonic_ns()
+            lateness = now - deadline if realtime else 0
+            timing.lateness_ns = lateness
+            total = now - woke
+            timing.overrun = total > period_ns
+            timing.contact_ns = int(phases.get("contact", 0))
+            timing.couplings_ns = int(phases.get("couplings", 0))
+            timing.mass_ns = int(phases.get("mass", 0))
+            timing.integrator_ns = int(phases.get("integrator", 0))
+            timing.output_ns = int(phases.get("output", 0)) + (now - t_model1)
+            timing.total_ns = total
+            self.pub_timing.publish(timing)
+            self.frames += 1
+            if realtime and lateness > late_ns:
+                self.late_frames += 1
+            if realtime and lateness > self.max_lateness_ns:
+                self.max_lateness_ns = lateness
+            if timing.overrun:
+                self.overruns += 1
+            t_prev = float(out.sim_time)
+            self.sim_time = t_prev
+            self.loop_wall_s = (now - t_wall0) * 1e-9
+            del t_model0
+            if self.fault:
+                self._diagnostics_on_change()
+                return
+            if duration > 0.0 and t_prev >= duration - 0.5 * dt:
+                self.finished.set()
+                self.get_logger().info(
+                    f"run finished: {t_prev:.3f} s simulated in {self.loop_wall_s:.3f} s wall "
+                    f"(real-time factor {t_prev / max(self.loop_wall_s, 1e-9):.2f}), "
+                    f"{self.frames} frames, {self.late_frames} late"
+                )
+                self._publish_diagnostics()
+                return
+            # --- lockstep: wait for the controller's answer to this frame -------------------
+            if lockstep and seq % cfg.lockstep_divider == 0:
+                answered = self.mailbox.wait_for_answer(
+                    sequence=seq, stamp_ns=stamp_ns, timeout=cfg.lockstep_timeout
+                )
+                if stop.is_set():
+                    break
+                if not answered:
+                    self.lockstep_timeouts += 1
+                    arbiter.expire()
+                self._lockstep_waiting_failed = not answered
+            elif not realtime:
+                time.sleep(0)  # fast mode: let the I/O thread take the GIL now and then
+            self._diagnostics_on_change()
+
+
+def _default_friction_sets(model: Any) -> dict[int, str]:
+    """Names of the sets the model maps DRY and WET to (best effort, for RigState)."""
+    names: dict[int, str] = {}
+    for cond, attr in ((PlantFriction.DRY, "dry"), (PlantFriction.WET, "wet")):
+        for candidate in (f"{attr}_friction_set", f"default_{attr}_set", f"{attr}_set"):
+            value = getattr(model, candidate, None)
+            if isinstance(value, str):
+                names[int(cond)] = value
+                break
+    mapping = getattr(model, "default_friction_sets", None)
+    if isinstance(mapping, dict):
+        for key, value in mapping.items():
+            try:
+                cond = PlantFriction[key.upper()] if isinstance(key, str) else PlantFriction(key)
+            except (KeyError, ValueError):
+                continue
+            names[int(cond)] = str(value)
+    return names
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``rig_sim_node``: configure, activate, run until SIGINT/SIGTERM."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+
+    def _on_signal(signum: int, _frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
+    # The loop thread must get the GIL back quickly after its sleep (default switch: 5 ms).
+    sys.setswitchinterval(2e-4)
+    logger = rclpy.logging.get_logger(NODE_NAME)
+    node: RigSimNode | None = None
+    executor: Any = None
+    spin_thread: threading.Thread | None = None
+    code = 0
+    try:
+        node = RigSimNode()
+        try:
+            node.configure()
+        except ConfigError as exc:
+            logger.fatal(str(exc))
+            return 2
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor()
+        executor.add_node(node)
+
+        def _spin() -> None:
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=0.1)
+
+        spin_thread = threading.Thread(target=_spin, name="rig_sim_io", daemon=True)
+        spin_thread.start()
+        node.activate()
+        assert node.cfg is not None
+        exit_when_done = node.cfg.exit_when_done
+        while not stop.wait(0.05):
+            if exit_when_done and node.finished.is_set():
+                break
+            if not spin_thread.is_alive():
+                logger.error("executor thread ended unexpectedly")
+                code = 1
+                break
+        return code
+    finally:
+        stop.set()
+        if node is not None:
+            node.deactivate()
+        if spin_thread is not None:
+            spin_thread.join(2.0)
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
