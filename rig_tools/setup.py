@@ -24,7 +24,10 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # ENTRY POINTS
+            # one line per executable, sorted by name
+            "recorder = rig_tools.recorder:main",
+            "replay = rig_tools.replay:main",
+            "timing_monitor = rig_tools.timing_monitor:main",
         ],
     },
 )

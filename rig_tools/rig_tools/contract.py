@@ -103,3 +103,35 @@ def stamp_to_ns(stamp: object) -> int:
 def ns_to_stamp(ns: int, stamp: object) -> None:
     """Write integer nanoseconds into a ``builtin_interfaces/Time`` in place."""
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)  # type: ignore[attr-defined]
+
+
+#: ROS type of each contract topic (``package/msg/Name``), for tools that subscribe raw
+#: (recorder) or publish raw bytes (replay) and so cannot learn the type from a message.
+TOPIC_TYPES: Final = {
+    JOINT_STATES: "sensor_msgs/msg/JointState",
+    RIG_STATE: "rig_msgs/msg/RigState",
+    STEP_TIMING: "rig_msgs/msg/StepTiming",
+    CONTACTS: "rig_msgs/msg/ContactStates",
+    BRAKE_COMMAND: "rig_msgs/msg/BrakeCommand",
+    FRICTION_CONDITION: "rig_msgs/msg/FrictionCondition",
+    EXTERNAL_FORCE: "rig_msgs/msg/ExternalForce",
+    TIMING_SUMMARY: "diagnostic_msgs/msg/DiagnosticStatus",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    CLOCK: "rosgraph_msgs/msg/Clock",
+}
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of a ROS type name (``pkg/msg/Name`` or ``pkg/Name``)."""
+    import importlib
+
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f"type name {type_name!r} is not of the form package/msg/Name")
+    module = importlib.import_module(f"{parts[0]}.{parts[1]}")
+    cls = getattr(module, parts[2], None)
+    if not isinstance(cls, type):
+        raise ValueError(f"type {type_name!r}: no class {parts[2]} in {parts[0]}.{parts[1]}")
+    return cls

@@ -11,15 +11,31 @@ WARN = DiagnosticStatus.WARN
 ERROR = DiagnosticStatus.ERROR
 STALE = DiagnosticStatus.STALE
 
-LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+#: Level -> name, keyed both by the rclpy constants (``bytes``) and by int 0..3.
+LEVEL_NAMES: dict[object, str] = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+LEVEL_NAMES.update({0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"})
+
+
+def as_level_int(level: object) -> int:
+    """A level given as int or as the ``bytes`` rclpy uses for ``byte`` fields -> int."""
+    if isinstance(level, (bytes, bytearray)):
+        return level[0]
+    return int(level)  # type: ignore[call-overload]
 
 
 def status(
-    name: str, level: int, message: str, values: Mapping[str, object], hardware_id: str = ""
+    name: str,
+    level: int | bytes,
+    message: str,
+    values: Mapping[str, object],
+    hardware_id: str = "",
 ) -> DiagnosticStatus:
-    """A status whose values are formatted as strings (floats with 6 significant digits)."""
+    """A status whose values are formatted as strings (floats with 6 significant digits).
+
+    ``level`` may be an int (0..3) or one of the constants above (``bytes`` in rclpy).
+    """
     return DiagnosticStatus(
-        level=bytes([level]),
+        level=bytes([as_level_int(level)]),
         name=name,
         message=message,
         hardware_id=hardware_id,
@@ -38,5 +54,4 @@ def array(stamp: object, *statuses: DiagnosticStatus) -> DiagnosticArray:
 
 def level_of(status_msg: DiagnosticStatus) -> int:
     """The level as an int (rclpy gives ``bytes`` for the ``byte`` field)."""
-    lvl = status_msg.level
-    return lvl[0] if isinstance(lvl, (bytes, bytearray)) else int(lvl)
+    return as_level_int(status_msg.level)

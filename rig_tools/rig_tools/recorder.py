@@ -1,0 +1,306 @@
+"""Recorder node: raw subscriptions -> queue -> writer thread -> segmented rosbag2 recording.
+
+Subscriptions are raw (serialized CDR bytes, no deserialise-serialise round trip) with the QoS
+of the contract; the callbacks only stamp and enqueue. One writer thread owns the
+:class:`~rig_tools.bag.SegmentedBagWriter`, so a slow disk or a segment roll-over never blocks
+the executor. SIGINT and SIGTERM stop the node; the open segment is closed in ``finally``.
+"""
+
+from __future__ import annotations
+
+import queue
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+
+from rig_tools import contract, diagnostics
+from rig_tools.bag import (
+    BagError,
+    Compression,
+    SegmentedBagWriter,
+    Storage,
+    TopicInfo,
+    make_typestore,
+    msg_dirs_of_packages,
+    wall_clock_ns,
+)
+from rig_tools.params import (
+    EXIT_CONFIG,
+    ConfigError,
+    declare_float,
+    declare_int,
+    declare_str,
+    declare_str_list,
+)
+
+NODE_NAME = "recorder"
+#: Interface packages whose .msg files are registered in the bag's typestore.
+CUSTOM_INTERFACE_PACKAGES = ("rig_msgs",)
+
+_Item = tuple[str, int, bytes] | TopicInfo
+
+
+class _WriterThread(threading.Thread):
+    """Drains the queue into the bag; the only thread touching the writer."""
+
+    def __init__(self, writer: SegmentedBagWriter, items: queue.SimpleQueue[_Item | None]) -> None:
+        super().__init__(name="bag_writer", daemon=True)
+        self.writer = writer
+        self.items = items
+        self.error: BaseException | None = None
+
+    def run(self) -> None:
+        try:
+            while True:
+                item = self.items.get()
+                if item is None:
+                    break
+                if isinstance(item, TopicInfo):
+                    self.writer.add_topic(item.topic, item.msgtype, item.qos)
+                else:
+                    self.writer.write(*item)
+        except BaseException as exc:  # reported by the node, which then stops
+            self.error = exc
+        finally:
+            try:
+                self.writer.close()
+            except BaseException as exc:
+                self.error = self.error or exc
+
+
+class Recorder(Node):
+    """Records topics into a segmented rosbag2 recording (see rig_tools.bag for the layout)."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        output = declare_str(
+            self, "output", "", "recording folder to create (must not exist); "
+            "empty: rig_<date>_<time> in the working directory"
+        )
+        self.topic_names = declare_str_list(
+            self, "topics", contract.DEFAULT_RECORD_TOPICS, "topics to record"
+        )
+        storage = declare_str(
+            self, "storage", "mcap", "storage plugin", choices=[s.value for s in Storage]
+        )
+        compression = declare_str(
+            self, "compression", "zstd", "zstd chunk compression (MCAP) or none",
+            choices=[c.value for c in Compression],
+        )
+        segment_s = declare_float(
+            self, "segment_duration_s", 30.0, "bag time per segment [s]", low=0.1, high=86400.0
+        )
+        segment_mb = declare_float(
+            self, "segment_size_mb", 256.0, "uncompressed message data per segment [MiB]",
+            low=0.01, high=65536.0,
+        )
+        self.discovery_period = declare_float(
+            self, "discovery_period_s", 1.0,
+            "how often topics of unknown type are looked up in the graph [s]", low=0.05, high=60.0,
+        )
+        self.max_queue = declare_int(
+            self, "max_queue", 200_000, "messages waiting for the writer before it is an error",
+            low=100, high=10_000_000,
+        )
+        if not self.topic_names:
+            raise ConfigError("parameter topics = [] is out of range: at least one topic")
+        for topic in self.topic_names:
+            if not topic.startswith("/"):
+                raise ConfigError(
+                    f"parameter topics: {topic!r} is out of range: absolute names (/...)"
+                )
+        root = Path(output) if output else Path(time.strftime("rig_%Y%m%d_%H%M%S"))
+        if root.exists():
+            raise BagError(f"output path {root.resolve()} exists already, not overwriting")
+
+        self.typestore = make_typestore(msg_dirs_of_packages(CUSTOM_INTERFACE_PACKAGES))
+        self.writer = SegmentedBagWriter(
+            root,
+            typestore=self.typestore,
+            storage=Storage(storage),
+            compression=Compression(compression),
+            segment_duration_ns=int(segment_s * 1e9),
+            segment_bytes=int(segment_mb * 2**20),
+            custom_data={"recorder": NODE_NAME, "topics": ",".join(self.topic_names)},
+            on_segment_closed=self._segment_closed,
+        )
+        self.items: queue.SimpleQueue[_Item | None] = queue.SimpleQueue()
+        self.received: dict[str, int] = dict.fromkeys(self.topic_names, 0)
+        self._closed_log: list[tuple[str, int]] = []
+        self._closed_lock = threading.Lock()
+        self.thread = _WriterThread(self.writer, self.items)
+        self._raw_subs: dict[str, Any] = {}
+        self.writer.open()
+        try:
+            for topic in self.topic_names:
+                if topic in contract.TOPIC_TYPES:
+                    self.writer.add_topic(topic, contract.TOPIC_TYPES[topic])
+            self.thread.start()
+            for topic in self.topic_names:
+                if topic in contract.TOPIC_TYPES:
+                    self._subscribe(topic, contract.TOPIC_TYPES[topic])
+        except BaseException:
+            if self.thread.is_alive():
+                self.items.put(None)
+                self.thread.join()
+            else:
+                self.writer.close()
+            raise
+        self._pending = [t for t in self.topic_names if t not in self._raw_subs]
+        if self._pending:
+            self.create_timer(self.discovery_period, self._discover)
+        self.diag_pub = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, contract.COMMAND_QOS
+        )
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f"recording {len(self.topic_names)} topics into {root.resolve()} "
+            f"({storage}, {compression}, segments of {segment_s:g} s / {segment_mb:g} MiB)"
+        )
+
+    # --- subscriptions ----------------------------------------------------------------------
+    def _subscribe(self, topic: str, msgtype: str) -> None:
+        cls = contract.message_class(msgtype)
+        qos: QoSProfile = contract.TOPIC_QOS.get(topic, contract.COMMAND_QOS)
+        put = self.items.put
+        counts = self.received
+        clock = wall_clock_ns
+
+        def on_message(data: bytes, topic: str = topic) -> None:
+            put((topic, clock(), data))
+            counts[topic] += 1
+
+        self._raw_subs[topic] = self.create_subscription(
+            cls, topic, on_message, qos, raw=True
+        )
+
+    def _discover(self) -> None:
+        if not self._pending:
+            return
+        graph = dict(self.get_topic_names_and_types())
+        for topic in list(self._pending):
+            types = graph.get(topic)
+            if not types:
+                continue
+            msgtype = types[0]
+            try:
+                if msgtype not in self.typestore.fielddefs:
+                    raise BagError(f"type {msgtype} is unknown to the typestore")
+                # the writer thread owns the bag: it adds the connection before the first message
+                self.items.put(TopicInfo(topic, msgtype))
+                self._subscribe(topic, msgtype)
+            except (BagError, ValueError, ImportError) as exc:
+                self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+            self._pending.remove(topic)
+
+    # --- reporting --------------------------------------------------------------------------
+    def _segment_closed(self, path: Path, messages: int) -> None:  # writer thread
+        with self._closed_lock:
+            self._closed_log.append((str(path), messages))
+
+    @property
+    def failed(self) -> bool:
+        return self.thread.error is not None or not self.thread.is_alive()
+
+    def _publish_diagnostics(self) -> None:
+        with self._closed_lock:
+            closed, self._closed_log = self._closed_log, []
+        for path, messages in closed:
+            self.get_logger().info(f"closed segment {path} ({messages} messages)")
+        depth = self.items.qsize()
+        level, message = diagnostics.OK, "recording"
+        if self.thread.error is not None:
+            level, message = diagnostics.ERROR, f"writer failed: {self.thread.error}"
+        elif depth > self.max_queue:
+            level, message = diagnostics.ERROR, f"writer behind by {depth} messages"
+        elif self._pending:
+            level, message = diagnostics.WARN, f"waiting for {', '.join(self._pending)}"
+        values: dict[str, object] = {
+            "segment": str(self.writer.segment_path),
+            "segments_closed": self.writer.segments_closed,
+            "messages_written": self.writer.messages_written,
+            "queue_depth": depth,
+        }
+        values.update({f"received {t}": n for t, n in self.received.items()})
+        self.diag_pub.publish(
+            diagnostics.array(
+                self.get_clock().now().to_msg(),
+                diagnostics.status(f"{NODE_NAME}: bag", level, message, values),
+            )
+        )
+        if depth > self.max_queue:
+            self.get_logger().error(f"writer behind by {depth} messages; stopping")
+            self.thread.error = self.thread.error or BagError(f"queue over {self.max_queue}")
+
+    def finish(self) -> BaseException | None:
+        """Stop taking messages, let the writer drain the queue and close the bag."""
+        for sub in self._raw_subs.values():
+            self.destroy_subscription(sub)
+        self._raw_subs.clear()
+        self.items.put(None)
+        self.thread.join()
+        return self.thread.error
+
+
+def run_until_signal(node: Node, *, stop: threading.Event, executor: Any) -> None:
+    executor.add_node(node)
+    while not stop.is_set() and rclpy.ok(context=node.context):
+        executor.spin_once(timeout_sec=0.1)
+        if getattr(node, "failed", False):
+            break
+
+
+def install_stop_handlers() -> threading.Event:
+    """SIGINT and SIGTERM set the returned event (rclpy's own handlers are not installed)."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    rclpy.init(args=list(args) if args is not None else None,
+               signal_handler_options=SignalHandlerOptions.NO)
+    stop = install_stop_handlers()
+    from rclpy.experimental import EventsExecutor
+
+    node: Recorder | None = None
+    code = 0
+    try:
+        node = Recorder()
+        executor = EventsExecutor()
+        try:
+            run_until_signal(node, stop=stop, executor=executor)
+        finally:
+            error = node.finish()
+            executor.shutdown()
+        if error is not None:
+            node.get_logger().error(f"recording failed: {error}")
+            code = 1
+        else:
+            node.get_logger().info(
+                f"recording closed: {node.writer.messages_written} messages in "
+                f"{node.writer.segments_closed} segment(s) under {node.writer.root.resolve()}"
+            )
+    except (ConfigError, BagError) as exc:
+        print(f"[{NODE_NAME}] error: {exc}", file=sys.stderr)
+        code = EXIT_CONFIG
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
