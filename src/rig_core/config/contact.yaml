@@ -20,6 +20,19 @@ geometry:
   table_y_max: 0.012
   table_n_y: 481
 
+# Wheel profile (1:4 scale, our approximation of a moderately worn freight profile; the LW3
+# drawing is not public). See rig_core/contact/profiles.py and docs/contact.md. Lengths in m.
+profile:
+  tread_slope: 0.05       # 1:20 cone at the tape circle (nominal freight tread slope)
+  tread_radius: 0.120     # hollow-worn tread arc, 480 mm full scale (estimate)
+  field_u: -0.005         # the tread arc ends 5 mm on the field side; straight line beyond
+  root_u: 0.0068          # start of the flange root arc; sets flange contact at y = 3.55 mm
+                          # (just beyond the paper's 3.5 mm under 850 N; to be calibrated)
+  root_radius: 0.004      # 16 mm full scale
+  flank_angle: 70.0       # degrees, typical freight flange angle
+  tip_radius: 0.003       # 12 mm full scale
+  flange_height: 0.00725  # 29 mm full scale above the tape circle
+
 material:
   # Steel for wheel and roller (generic handbook values; estimate for the rig's steel grades).
   youngs_modulus: 2.10e+11

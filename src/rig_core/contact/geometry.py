@@ -1,58 +1,209 @@
-"""Wheel-roller contact geometry lookup tables (build-time code, NumPy).
+"""Wheel-roller contact search and lookup tables over wheelset lateral displacement.
 
-First version: a conical tread only (one point), replaced by the profile search below.
+Method (a 2-D vertical-gap search, as common in MBS lookup tables): for the LEFT wheel at
+wheelset lateral displacement y (yaw 0, roll 0, wheelset centre at z = 0) the vertical gap
+between the wheel profile and the roller crown is evaluated on a fine grid of the roller's
+lateral coordinate; every strict local minimum is a candidate contact point, refined by a
+parabola through the three samples around it. The roller crown top is placed so that the
+centred wheelset touches at the tape circle (u = 0) with zero gap: the vertical reference
+z = 0 of the contract. In the full model (3 points) the lowest candidate of each wheel-profile
+zone (tread, flange root, flange: see :mod:`rig_core.contact.profiles`) fills rows 0, 1, 2;
+in the real-time model (1 point) row 0 holds the global minimum, which jumps from the tread to
+the flange when the flange takes over.
+
+At each point the table stores the rolling radius, contact angle, roller radius, and the
+load-independent Hertz and Kalker coefficients (which depend on the curvatures only).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from rig_core.contact import kernels as kn
 from rig_core.contact.hertz import hertz_coefficients, plane_strain_modulus, wheel_roller_curvatures
 from rig_core.contact.kalker import kalker_coefficients_checked
-from rig_core.contact.model import ContactConfig
+from rig_core.contact.profiles import RollerProfile, WheelProfile
 from rig_core.plant import MAX_POINTS_PER_WHEEL, FloatArray
 
+#: Lateral sampling step of the contact search on the roller [m].
+SEARCH_STEP = 2.0e-6
 
-def _fill_point(
-    geom: FloatArray,
-    p: int,
-    i: int,
-    *,
-    gap: float,
-    yw: float,
-    yprof: float,
-    r: float,
-    gamma: float,
-    rr: float,
-    k_wheel: float,
-    k_roller: float,
-    cfg: ContactConfig,
-) -> None:
+
+@dataclass(frozen=True, slots=True)
+class ContactPointGeometry:
+    """One candidate contact point of the left wheel (rig axes, SI units)."""
+
+    gap: float  #: vertical gap at z = 0, roll = 0 [m]
+    u: float  #: profile coordinate from the tape circle, + towards the flange [m]
+    y_wheel: float  #: lateral coordinate from the wheelset centre [m]
+    rolling_radius: float
+    contact_angle: float
+    roller_radius: float
+    wheel_curvature: float  #: lateral, convex positive [1/m]
+    roller_curvature: float  #: lateral, convex positive [1/m]
+    zone: int
+
+
+@dataclass(frozen=True)
+class WheelRollerGeometry:
+    """Wheel and roller profiles placed on the rig, with the contact search."""
+
+    wheel: WheelProfile
+    roller: RollerProfile
+    wheel_radius: float  #: r0, at the tape circle [m]
+    contact_half_distance: float  #: b0 [m]
+    roller_radius: float  #: roller rolling radius at the nominal contact point [m]
+
+    @property
+    def s_nominal(self) -> float:
+        """Offset of the nominal contact point from the crown top (slope = tread slope) [m]."""
+        phi0 = math.atan(self.wheel.tread_slope)
+        s, _d, _k = self.roller.by_angle(np.array([phi0]))
+        return float(s[0])
+
+    def _gap_samples(self, y: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        hw = self.roller.face_end
+        s = np.arange(-hw, hw, SEARCH_STEP)
+        d, _dd, _k = self.roller.by_offset(s)
+        u = s - self.s_nominal + y
+        h, _dh, _kw = self.wheel.evaluate(u)
+        d0, _, _ = self.roller.by_offset(np.array([self.s_nominal]))
+        gap = (d - d0[0]) - h
+        return s, u, gap
+
+    def candidates(self, y: float) -> list[ContactPointGeometry]:
+        """All candidate contact points (strict local minima of the vertical gap) at y."""
+        s, u, gap = self._gap_samples(y)
+        ok = np.isfinite(gap)
+        g = np.where(ok, gap, np.inf)
+        inner = (g[1:-1] < g[:-2]) & (g[1:-1] <= g[2:]) & ok[1:-1]
+        idx = np.nonzero(inner)[0] + 1
+        out: list[ContactPointGeometry] = []
+        d0 = float(self.roller.by_offset(np.array([self.s_nominal]))[0][0])
+        for i in idx:
+            gm, g0, gp = g[i - 1], g[i], g[i + 1]
+            den = gm - 2.0 * g0 + gp
+            shift = 0.5 * (gm - gp) / den if den > 0.0 and np.isfinite(den) else 0.0
+            shift = float(np.clip(shift, -0.5, 0.5))
+            sc = float(s[i] + shift * SEARCH_STEP)
+            uc = sc - self.s_nominal + y
+            h, dh, kw = self.wheel.evaluate(np.array([uc]))
+            d, _dd, kr = self.roller.by_offset(np.array([sc]))
+            if not (np.isfinite(h[0]) and np.isfinite(d[0])):
+                continue
+            out.append(
+                ContactPointGeometry(
+                    gap=float((d[0] - d0) - h[0]),
+                    u=uc,
+                    y_wheel=self.contact_half_distance - uc,
+                    rolling_radius=self.wheel_radius + float(h[0]),
+                    contact_angle=math.atan(float(dh[0])),
+                    roller_radius=self.roller_radius - (float(d[0]) - d0),
+                    wheel_curvature=float(kw[0]),
+                    roller_curvature=float(kr[0]),
+                    zone=int(self.wheel.zone(np.array([uc]))[0]),
+                )
+            )
+        return out
+
+    def contact_points(self, y: float, *, n_points: int) -> list[ContactPointGeometry | None]:
+        """Contact points at y.
+
+        n_points 1: [global minimum of the gap]. n_points 3: rows chosen to keep each point
+        continuous in y (a point switching rows while in contact would lose its force):
+        row 0 the tread point (the field-most candidate, if it lies on the tread or the
+        flange root arc), row 1 the lowest remaining candidate on the flange side
+        (u >= start of the flange root: flange root or flank), row 2 any further candidate.
+        """
+        cands = sorted(self.candidates(y), key=lambda c: c.u)
+        if n_points == 1:
+            return [min(cands, key=lambda c: c.gap) if cands else None]
+        rows: list[ContactPointGeometry | None] = [None] * MAX_POINTS_PER_WHEEL
+        rest = list(cands)
+        if rest and rest[0].u < self.wheel.u_root_end:
+            rows[0] = rest.pop(0)
+        flange_side = [c for c in rest if c.u >= self.wheel.root_u]
+        if flange_side:
+            best = min(flange_side, key=lambda c: c.gap)
+            rows[1] = best
+            rest.remove(best)
+        if rest:
+            rows[2] = min(rest, key=lambda c: c.gap)
+        return rows
+
+
+def geometry_from_config(cfg: object) -> WheelRollerGeometry:
+    """Profiles placed as in ``cfg`` (a ContactConfig)."""
+    from rig_core.contact.model import ContactConfig
+
+    assert isinstance(cfg, ContactConfig)
+    prof = dict(cfg.profile)
+    wheel_keys = set(WheelProfile.__dataclass_fields__)
+    unknown = set(prof) - wheel_keys
+    if unknown:
+        from rig_core.contact.errors import ContactConfigError
+
+        raise ContactConfigError(
+            f"profile keys {sorted(unknown)} are unknown; allowed: {sorted(wheel_keys)}"
+        )
+    if "flank_angle" in prof:
+        prof["flank_angle"] = math.radians(prof["flank_angle"])
+    wheel = WheelProfile(**prof)
+    roller = RollerProfile(r1=cfg.roller_crown_radius)
+    return WheelRollerGeometry(
+        wheel=wheel,
+        roller=roller,
+        wheel_radius=cfg.wheel_radius,
+        contact_half_distance=cfg.contact_half_distance,
+        roller_radius=cfg.roller_radius,
+    )
+
+
+def build_geometry_table(cfg: object, *, n_points: int) -> tuple[FloatArray, float, float]:
+    """Geometry table of the left wheel: (geom[3, N_GEOM, n_y], y_min, dy)."""
+    from rig_core.contact.model import ContactConfig
+
+    assert isinstance(cfg, ContactConfig)
+    geo = geometry_from_config(cfg)
+    n_y = cfg.table_n_y
+    ys = np.linspace(cfg.table_y_min, cfg.table_y_max, n_y)
+    dy = float(ys[1] - ys[0])
+    geom = np.zeros((MAX_POINTS_PER_WHEEL, kn.N_GEOM, n_y))
     e_star = plane_strain_modulus(
         cfg.youngs_modulus, cfg.poisson_ratio, cfg.youngs_modulus, cfg.poisson_ratio
     )
+    for i, y in enumerate(ys):
+        for p, c in enumerate(geo.contact_points(float(y), n_points=n_points)):
+            if c is None:
+                continue
+            _fill(geom, p, i, c, e_star=e_star, nu=cfg.poisson_ratio)
+    return geom, float(ys[0]), dy
+
+
+def _fill(
+    geom: FloatArray, p: int, i: int, c: ContactPointGeometry, *, e_star: float, nu: float
+) -> None:
     a_rel, b_rel = wheel_roller_curvatures(
-        wheel_radius=r,
-        roller_radius=rr,
-        contact_angle=gamma,
-        wheel_profile_curvature=k_wheel,
-        roller_profile_curvature=k_roller,
+        wheel_radius=c.rolling_radius,
+        roller_radius=c.roller_radius,
+        contact_angle=c.contact_angle,
+        wheel_profile_curvature=c.wheel_curvature,
+        roller_profile_curvature=c.roller_curvature,
     )
-    b_rel = max(b_rel, 1e-3 * a_rel)  # near-conformal guard
+    # Near-conformal guard: Hertz needs B > 0; limit the patch to a/b >= 0.05 equivalent.
+    b_rel = max(b_rel, 0.02 * a_rel)
     hc = hertz_coefficients(a_rel=a_rel, b_rel=b_rel, e_star=e_star)
-    c11, c22, c23 = kalker_coefficients_checked(
-        a_over_b=hc.a_coef / hc.b_coef, nu=cfg.poisson_ratio
-    )
+    c11, c22, c23 = kalker_coefficients_checked(a_over_b=hc.a_coef / hc.b_coef, nu=nu)
     geom[p, kn.G_VALID, i] = 1.0
-    geom[p, kn.G_GAP, i] = gap
-    geom[p, kn.G_YW, i] = yw
-    geom[p, kn.G_YPROF, i] = yprof
-    geom[p, kn.G_RW, i] = r
-    geom[p, kn.G_GAMMA, i] = gamma
-    geom[p, kn.G_RR, i] = rr
+    geom[p, kn.G_GAP, i] = c.gap
+    geom[p, kn.G_YW, i] = c.y_wheel
+    geom[p, kn.G_YPROF, i] = c.u
+    geom[p, kn.G_RW, i] = c.rolling_radius
+    geom[p, kn.G_GAMMA, i] = c.contact_angle
+    geom[p, kn.G_RR, i] = c.roller_radius
     geom[p, kn.G_CH, i] = hc.c_h
     geom[p, kn.G_AC, i] = hc.a_coef
     geom[p, kn.G_BC, i] = hc.b_coef
@@ -61,27 +212,35 @@ def _fill_point(
     geom[p, kn.G_C23, i] = c23
 
 
-def build_geometry_table(cfg: ContactConfig, *, n_points: int) -> tuple[FloatArray, float, float]:
-    """Geometry table of the left wheel: (geom[3, N_GEOM, n_y], y_min, dy)."""
-    n_y = cfg.table_n_y
-    ys = np.linspace(cfg.table_y_min, cfg.table_y_max, n_y)
-    dy = float(ys[1] - ys[0])
-    geom = np.zeros((MAX_POINTS_PER_WHEEL, kn.N_GEOM, n_y))
-    lam = float(cfg.profile.get("tread_slope", 0.05))
-    gamma = math.atan(lam)
-    for i, y in enumerate(ys):
-        _fill_point(
-            geom,
-            0,
-            i,
-            gap=-lam * y,
-            yw=cfg.contact_half_distance - y,
-            yprof=y,
-            r=cfg.wheel_radius + lam * y,
-            gamma=gamma,
-            rr=cfg.roller_radius,
-            k_wheel=0.0,
-            k_roller=1.0 / cfg.roller_crown_radius,
-            cfg=cfg,
-        )
-    return geom, float(ys[0]), dy
+def rolling_radius_difference(geom: FloatArray, y_min: float, dy: float, y: float) -> float:
+    """r_left - r_right [m] at wheelset displacement y from a single-point table (row 0).
+
+    The right wheel at y is the mirror image of the left wheel at -y. Linear interpolation
+    as in the kernel.
+    """
+
+    def r_at(yy: float) -> float:
+        n_y = geom.shape[2]
+        xi = (yy - y_min) / dy
+        i0 = min(max(math.floor(xi), 0), n_y - 2)
+        t = min(max(xi - i0, 0.0), 1.0)
+        return float((1.0 - t) * geom[0, kn.G_RW, i0] + t * geom[0, kn.G_RW, i0 + 1])
+
+    return r_at(y) - r_at(-y)
+
+
+def equivalent_conicity(
+    geom: FloatArray, y_min: float, dy: float, amplitude: float, *, n_phase: int = 256
+) -> float:
+    """Equivalent conicity at lateral amplitude ``amplitude`` [m] by harmonic linearisation.
+
+    lambda_e = (1 / (pi A)) * integral_0^{2 pi} (dr(A sin t) / 2) sin t dt, the first Fourier
+    coefficient of the rolling radius difference over a sinusoidal wheelset motion (the
+    definition of UIC 519 / EN 15302 for a harmonic motion); for a cone of slope lambda it is
+    exactly lambda.
+    """
+    if not (0.0 < amplitude <= min(-y_min, y_min + dy * (geom.shape[2] - 1))):
+        raise ValueError(f"amplitude = {amplitude!r} must be in (0, table half range]")
+    t = (np.arange(n_phase) + 0.5) * (2.0 * math.pi / n_phase)
+    dr = np.array([rolling_radius_difference(geom, y_min, dy, amplitude * math.sin(x)) for x in t])
+    return float(np.sum(0.5 * dr * np.sin(t)) * (2.0 * math.pi / n_phase) / (math.pi * amplitude))
