@@ -59,10 +59,9 @@ def fastsim(  # noqa: PLR0917 (numba kernel, positional scalars)
             py -= (nu_y / l2 + phi * xm / l3) * dx
             bound = mu * p0 * max(1.0 - (x / a) ** 2 - (y / b) ** 2, 0.0)
             pt = math.sqrt(px * px + py * py)
-            if pt > bound:
-                if pt > 0.0:
-                    px *= bound / pt
-                    py *= bound / pt
+            if pt > bound and pt > 0.0:
+                px *= bound / pt
+                py *= bound / pt
             # element traction taken at its trailing end; integrate with weight dx dy
             fx += px * dx * dyy
             fy += py * dx * dyy

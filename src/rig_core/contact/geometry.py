@@ -76,7 +76,7 @@ class WheelRollerGeometry:
 
     def candidates(self, y: float) -> list[ContactPointGeometry]:
         """All candidate contact points (strict local minima of the vertical gap) at y."""
-        s, u, gap = self._gap_samples(y)
+        s, _u, gap = self._gap_samples(y)
         ok = np.isfinite(gap)
         g = np.where(ok, gap, np.inf)
         inner = (g[1:-1] < g[:-2]) & (g[1:-1] <= g[2:]) & ok[1:-1]

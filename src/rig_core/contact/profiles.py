@@ -194,8 +194,11 @@ class RollerProfile:
         """(phi_start, phi_end, R, s_start, d_start) of the three arcs."""
         out = []
         s, d = 0.0, 0.0
-        for p0, p1, rad in ((0.0, self.phi1, self.r1), (self.phi1, self.phi2, self.r2),
-                            (self.phi2, self.phi3, self.r3)):
+        for p0, p1, rad in (
+            (0.0, self.phi1, self.r1),
+            (self.phi1, self.phi2, self.r2),
+            (self.phi2, self.phi3, self.r3),
+        ):
             out.append((p0, p1, rad, s, d))
             s += rad * (math.sin(p1) - math.sin(p0))
             d += rad * (math.cos(p0) - math.cos(p1))

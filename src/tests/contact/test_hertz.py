@@ -20,7 +20,7 @@ E_STAR = plane_strain_modulus(E, NU, E, NU)
 
 
 def test_plane_strain_modulus_equal_steels() -> None:
-    assert E_STAR == pytest.approx(E / (2.0 * (1.0 - NU**2)), rel=1e-14)
+    assert pytest.approx(E / (2.0 * (1.0 - NU**2)), rel=1e-14) == E_STAR
 
 
 @pytest.mark.parametrize("m", [0.0, 1e-6, 0.1, 0.5, 0.9, 0.999])
@@ -62,7 +62,9 @@ def _scipy_hertz(a_rel: float, b_rel: float, load: float) -> tuple[float, float,
     return k * c_long, c_long, delta
 
 
-@pytest.mark.parametrize(("a_rel", "b_rel"), [(4.35, 6.67), (6.85, 6.67), (6.85, 30.0), (30.0, 2.0)])
+@pytest.mark.parametrize(
+    ("a_rel", "b_rel"), [(4.35, 6.67), (6.85, 6.67), (6.85, 30.0), (30.0, 2.0)]
+)
 def test_elliptic_matches_independent_solution(a_rel: float, b_rel: float) -> None:
     load = 370.0
     hc = hertz_coefficients(a_rel=a_rel, b_rel=b_rel, e_star=E_STAR)
@@ -76,8 +78,12 @@ def test_elliptic_matches_independent_solution(a_rel: float, b_rel: float) -> No
 def test_roller_curvature_shortens_patch() -> None:
     # wheel r = 0.115 m on a 75 mm crown; on a rail the rolling-direction curvature of the
     # counter body is 0, on the 0.2 m roller it adds 1/(2 R_r).
-    args = {"wheel_radius": 0.115, "contact_angle": 0.05, "wheel_profile_curvature": 0.0,
-            "roller_profile_curvature": 1.0 / 0.075}
+    args = {
+        "wheel_radius": 0.115,
+        "contact_angle": 0.05,
+        "wheel_profile_curvature": 0.0,
+        "roller_profile_curvature": 1.0 / 0.075,
+    }
     a_rail, b_rel = wheel_roller_curvatures(roller_radius=0.0, **args)
     a_roll, b_rel2 = wheel_roller_curvatures(roller_radius=0.2, **args)
     assert b_rel2 == b_rel

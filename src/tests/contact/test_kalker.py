@@ -43,7 +43,9 @@ def test_reproduces_every_row(case: int, row: int, inu: int) -> None:
 @pytest.mark.parametrize(("key", "expected"), list(NOTES_ROWS.items()))
 def test_matches_rows_quoted_in_notes(key: tuple[float, float], expected: tuple) -> None:
     aob, nu = key
-    np.testing.assert_allclose(kalker_coefficients_checked(a_over_b=aob, nu=nu), expected, rtol=1e-9)
+    np.testing.assert_allclose(
+        kalker_coefficients_checked(a_over_b=aob, nu=nu), expected, rtol=1e-9
+    )
 
 
 def test_linear_in_g_between_rows() -> None:

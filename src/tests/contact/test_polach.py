@@ -23,7 +23,9 @@ F22 = G * A_SEMI * B_SEMI * C22
 F23 = G * (A_SEMI * B_SEMI) ** 1.5 * C23
 
 
-def pol(nx: float, ny: float, phi: float, ka: float = 1.0, ks: float = 1.0, mu: float = MU):
+def pol(  # noqa: PLR0917
+    nx: float, ny: float, phi: float, ka: float = 1.0, ks: float = 1.0, mu: float = MU
+):
     return polach_force(nx, ny, phi, Q, A_SEMI, B_SEMI, C11, C22, C23, G, mu, ka, ks)
 
 
@@ -48,8 +50,11 @@ def test_large_creep_tends_to_mu_q(ka: float, ks: float) -> None:
 
 
 @given(
-    nx=st.floats(-1.0, 1.0), ny=st.floats(-1.0, 1.0), phi=st.floats(-50.0, 50.0),
-    ka=st.floats(0.05, 1.0), r=st.floats(0.01, 1.0),
+    nx=st.floats(-1.0, 1.0),
+    ny=st.floats(-1.0, 1.0),
+    phi=st.floats(-50.0, 50.0),
+    ka=st.floats(0.05, 1.0),
+    r=st.floats(0.01, 1.0),
 )
 @settings(deadline=None, max_examples=300)
 def test_odd_in_creepage(nx: float, ny: float, phi: float, ka: float, r: float) -> None:
@@ -60,19 +65,27 @@ def test_odd_in_creepage(nx: float, ny: float, phi: float, ka: float, r: float) 
 
 
 @given(
-    nx=st.floats(-1e3, 1e3, allow_subnormal=False), ny=st.floats(-1e3, 1e3),
-    phi=st.floats(-1e4, 1e4), ka=st.floats(0.01, 1.0), r=st.floats(0.01, 1.0),
-    mu=st.floats(0.01, 1.0), q=st.floats(1e-3, 1e5),
+    nx=st.floats(-1e3, 1e3, allow_subnormal=False),
+    ny=st.floats(-1e3, 1e3),
+    phi=st.floats(-1e4, 1e4),
+    ka=st.floats(0.01, 1.0),
+    r=st.floats(0.01, 1.0),
+    mu=st.floats(0.01, 1.0),
+    q=st.floats(1e-3, 1e5),
 )
 @settings(deadline=None, max_examples=500)
-def test_bounded_by_mu_q(nx, ny, phi, ka, r, mu, q) -> None:
+def test_bounded_by_mu_q(nx, ny, phi, ka, r, mu, q) -> None:  # noqa: PLR0917
     fx, fy = polach_force(nx, ny, phi, q, A_SEMI, B_SEMI, C11, C22, C23, G, mu, ka, ka * r)
     assert math.isfinite(fx) and math.isfinite(fy)
     assert math.hypot(fx, fy) <= mu * q * (1.0 + 1e-12)
 
 
-@given(nx=st.floats(1e-6, 10.0), ny=st.floats(-10.0, 10.0), ka=st.floats(0.05, 1.0),
-       r=st.floats(0.05, 1.0))
+@given(
+    nx=st.floats(1e-6, 10.0),
+    ny=st.floats(-10.0, 10.0),
+    ka=st.floats(0.05, 1.0),
+    r=st.floats(0.05, 1.0),
+)
 @settings(deadline=None, max_examples=200)
 def test_translational_part_bounded_without_safeguard(nx, ny, ka, r) -> None:
     # the Polach resultant itself (no spin) never exceeds mu Q when k_S <= k_A

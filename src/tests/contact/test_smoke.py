@@ -20,7 +20,7 @@ def model1() -> ContactModel:
 
 
 def _static_z(model: ContactModel, load: float) -> float:
-    i = int(round(-model.y_min / model.dy))
+    i = round(-model.y_min / model.dy)
     ch = model.geom[0, kn.G_CH, i]
     gam = model.geom[0, kn.G_GAMMA, i]
     return -((load / ch) ** (2.0 / 3.0)) / math.cos(gam)

@@ -1,0 +1,151 @@
+"""Contact geometry: symmetry, flange contact position, conicity of the tables."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rig_core.contact import ContactModel, WheelsetState, load_contact_config
+from rig_core.contact import kernels as kn
+from rig_core.contact.geometry import (
+    equivalent_conicity,
+    geometry_from_config,
+    rolling_radius_difference,
+)
+from rig_core.contact.profiles import ZONE_TREAD
+
+CFG = load_contact_config()
+GEO = geometry_from_config(CFG)
+
+
+@pytest.fixture(scope="module")
+def m1() -> ContactModel:
+    return ContactModel.from_config(config=CFG, n_points=1)
+
+
+@pytest.fixture(scope="module")
+def m3() -> ContactModel:
+    return ContactModel.from_config(config=CFG, n_points=3)
+
+
+def test_centred_contact_at_tape_circle() -> None:
+    c = GEO.contact_points(0.0, n_points=1)[0]
+    assert c is not None
+    assert c.gap == pytest.approx(0.0, abs=1e-9)
+    assert c.u == pytest.approx(0.0, abs=2e-6)
+    assert c.rolling_radius == pytest.approx(CFG.wheel_radius, abs=1e-8)
+    assert c.contact_angle == pytest.approx(math.atan(GEO.wheel.tread_slope), abs=1e-4)
+    assert c.roller_radius == pytest.approx(CFG.roller_radius, abs=1e-9)
+    assert c.y_wheel == pytest.approx(CFG.contact_half_distance, abs=2e-6)
+
+
+@pytest.mark.parametrize("n_points", [1, 3])
+def test_centred_wheelset_gives_symmetric_contacts(n_points: int, m1, m3) -> None:
+    m = m1 if n_points == 1 else m3
+    i = round(-m.y_min / m.dy)
+    z = -((370.0 / m.geom[0, kn.G_CH, i]) ** (2.0 / 3.0)) / math.cos(m.geom[0, kn.G_GAMMA, i])
+    ws = WheelsetState(z=z, spin=1.54 / 0.115)
+    om = 1.54 / 0.2
+    left = m.evaluate(side="left", wheelset=ws, roller_omega=om, friction_set="dry")
+    right = m.evaluate(side="right", wheelset=ws, roller_omega=om, friction_set="dry")
+    # same normal force, rolling radius, angle; lateral force and yaw/roll moments mirrored
+    np.testing.assert_allclose(left.contacts[:, kn.CF_N], right.contacts[:, kn.CF_N], rtol=1e-12)
+    np.testing.assert_allclose(left.contacts[:, kn.CF_RW], right.contacts[:, kn.CF_RW], rtol=1e-12)
+    total = left.load + right.load
+    assert total[kn.L_FY] == pytest.approx(0.0, abs=1e-9)
+    assert total[kn.L_MX] == pytest.approx(0.0, abs=1e-9)
+    assert total[kn.L_MZ] == pytest.approx(0.0, abs=1e-9)
+    c = left.contacts[0]
+    assert c[kn.CF_N] == pytest.approx(370.0, rel=1e-9)
+    fz_expected = 2.0 * (
+        c[kn.CF_N] * math.cos(c[kn.CF_GAMMA]) + c[kn.CF_FY] * math.sin(c[kn.CF_GAMMA])
+    )
+    assert total[kn.L_FZ] == pytest.approx(fz_expected, rel=1e-12)
+
+
+def _brute_force_gaps(y: float) -> tuple[float, float]:
+    """Independent check: min vertical gap over tread and flange side, by sampling the WHEEL
+    profile and interpolating the roller surface (the table samples the roller instead)."""
+    w = GEO.wheel
+    u = np.linspace(-0.009, w.u_tip, 200001)
+    h, _, _ = w.evaluate(u)
+    s_roller = u + GEO.s_nominal - y  # roller offset below each wheel point
+    s_grid = np.linspace(-GEO.roller.face_end, GEO.roller.face_end, 400001)
+    d_grid, _, _ = GEO.roller.by_offset(s_grid)
+    d = np.interp(s_roller, s_grid, d_grid, left=np.inf, right=np.inf)
+    d0 = GEO.roller.by_offset(np.array([GEO.s_nominal]))[0][0]
+    gap = (d - d0) - h
+    tread = u < w.root_u
+    return float(np.min(gap[tread])), float(np.min(gap[~tread]))
+
+
+def test_flange_contact_appears_at_expected_displacement(m1) -> None:
+    # expected: where the independent brute-force flange-side gap falls below the tread gap
+    ys = np.arange(0.0030, 0.0040, 0.00001)
+    diff = np.array([np.subtract(*_brute_force_gaps(float(y))) for y in ys])
+    k = int(np.argmax(diff > 0.0))
+    assert k > 0
+    y_exp = ys[k - 1] + (ys[k] - ys[k - 1]) * (-diff[k - 1]) / (diff[k] - diff[k - 1])
+    # table, single point: the point leaves the tread zone when the flange takes over
+    yprof = m1.geom[0, kn.G_YPROF]
+    grid = m1.y_min + m1.dy * np.arange(m1.geom.shape[2])
+    on_flange = (yprof >= GEO.wheel.root_u) & (grid > 0)
+    y_tab = grid[np.argmax(on_flange)]
+    assert abs(y_tab - y_exp) <= m1.dy + 1e-6
+    assert 0.0033 < y_exp < 0.0038  # the documented design value, 3.55 mm
+    # the contact angle jumps from the tread to the flange root
+    i = int(np.argmax(on_flange))
+    assert m1.geom[0, kn.G_GAMMA, i - 1] < 0.15
+    assert m1.geom[0, kn.G_GAMMA, i] > 0.5
+
+
+def test_multi_point_two_point_contact_near_flange(m3) -> None:
+    # at the flange-contact displacement both the tread and the flange-side row exist,
+    # and their gaps are equal there (two-point contact)
+    grid = m3.y_min + m3.dy * np.arange(m3.geom.shape[2])
+    both = (m3.geom[0, kn.G_VALID] > 0.5) & (m3.geom[1, kn.G_VALID] > 0.5)
+    dgap = m3.geom[1, kn.G_GAP] - m3.geom[0, kn.G_GAP]
+    k = np.nonzero(both[:-1] & (dgap[:-1] > 0) & (dgap[1:] <= 0))[0]
+    assert len(k) == 1
+    assert 0.0033 < grid[k[0]] < 0.0038
+    # no tread point on the flange side of the profile, and row 0 is on the tread while centred
+    i0 = round(-m3.y_min / m3.dy)
+    assert GEO.wheel.zone(np.array([m3.geom[0, kn.G_YPROF, i0]]))[0] == ZONE_TREAD
+
+
+def test_no_point_appears_or_vanishes_in_contact(m3) -> None:
+    # rigid wheelset resting on its lowest point: every row that changes validity between
+    # neighbouring nodes must be separated (gap above the minimum) there
+    g = np.where(m3.geom[:, kn.G_VALID] > 0.5, m3.geom[:, kn.G_GAP], np.inf)
+    gmin = g.min(axis=0)
+    for p in range(3):
+        v = m3.geom[p, kn.G_VALID] > 0.5
+        for i in np.nonzero(v[:-1] != v[1:])[0]:
+            j = i if v[i] else i + 1
+            assert g[p, j] - gmin[j] > 5e-6, (p, i)
+
+
+def test_conicity_from_tables_matches_direct_computation(m1) -> None:
+    for amp in (0.0005, 0.001, 0.002, 0.003):
+        lam_tab = equivalent_conicity(m1.geom, m1.y_min, m1.dy, amp, n_phase=64)
+        t = (np.arange(64) + 0.5) * (2.0 * math.pi / 64)
+        dr = []
+        for x in t:
+            y = amp * math.sin(x)
+            cl = GEO.contact_points(y, n_points=1)[0]
+            cr = GEO.contact_points(-y, n_points=1)[0]
+            dr.append(cl.rolling_radius - cr.rolling_radius)
+        lam_dir = float(
+            np.sum(0.5 * np.array(dr) * np.sin(t)) * (2 * math.pi / 64) / (math.pi * amp)
+        )
+        assert lam_tab == pytest.approx(lam_dir, rel=2e-3)
+    # small-amplitude conicity of the worn tread: R_t/(R_t - R_c) times the 1:20 slope
+    lam0 = equivalent_conicity(m1.geom, m1.y_min, m1.dy, 0.0002)
+    assert lam0 == pytest.approx(0.05 * 0.120 / (0.120 - 0.075), rel=0.03)
+
+
+def test_cone_limit_rolling_radius_difference(m1) -> None:
+    dr = rolling_radius_difference(m1.geom, m1.y_min, m1.dy, 0.0)
+    assert dr == 0.0
