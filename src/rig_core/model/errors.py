@@ -1,0 +1,11 @@
+"""Exceptions of the model package."""
+
+from __future__ import annotations
+
+
+class ModelError(Exception):
+    """Base class of the model package's errors."""
+
+
+class ParameterError(ModelError, ValueError):
+    """A parameter or scenario file, or an argument, is invalid (message names key, value, range)."""

@@ -1,0 +1,1292 @@
+"""Numba kernels of the multibody model: right-hand side, integrators, frame stepping.
+
+Everything here works on flat float64 arrays in SI units, allocates nothing and raises
+nothing; :class:`rig_core.model.rig_model.RigModel` builds and validates the arrays once.
+
+Kinematics (see :mod:`rig_core.model.layout`): each body has a 6-vector of small
+displacements/rotations (x, y, z, roll, pitch, yaw) about its nominal CG position; a point at
+nominal offset p from the CG moves by u + theta x p; a force F at that point gives the moment
+p x F. The mass matrix is constant and diagonal, so accelerations are forces / masses.
+
+Coupling elements, all between a body ``a`` and a body ``b`` (b = -1: the rig frame):
+
+* bushing: 3 translational + 3 rotational spring/dampers in rig axes plus a preload force;
+  force on a = f0 + K d + C d', d = displacement of b's point minus a's point (rig axes);
+* bumpstop: along one axis, zero inside the clearance +-gap, linear spring beyond;
+* friction wedge (three-piece bogie, full model only): vertical control spring force
+  F_s = f_s0 + k_s d_z (>= 0), wedge face normal force N = F_s / tan(alpha), regularized Coulomb
+  friction mu N against the relative y-z sliding velocity (v / sqrt(|v|^2 + v_eps^2)).
+
+Integrators (fixed step h, ``n_steps`` per output frame):
+
+* ``frame_heun_li`` (real-time variant): Heun's method made linearly implicit in the stiff
+  wheel-roller block. It is the 2-stage Rosenbrock-W method ROS2 (Verwer, Spee, Blom,
+  Hundsdorfer, SIAM J. Sci. Comput. 20 (1999) 1456-1480), with gamma = 1 + 1/sqrt(2):
+  W k1 = f(y), W k2 = f(y + h k1) - 2 k1, y+ = y + 3/2 h k1 + 1/2 h k2, W = I - gamma h J.
+  It is second order for ANY matrix J, and for J = 0 it is exactly Heun's method. J is the
+  Jacobian of the contact-coupled block of each wheelset (z, roll and the rates vx, vy, vz,
+  roll, yaw, spin and both roller spins), taken by finite differences of the contact kernel at
+  the start of a frame and held (refreshed every ``jacobian_interval`` frames).
+* ``frame_rk4`` (full variant): classical Runge-Kutta 4 with ``n_sub`` equal substeps per step,
+  where n_sub is chosen from the spectral radius of the same Jacobian so that
+  h/n_sub * rho <= rho_target (RK4 is stable on the negative real axis to 2.78); n_sub = 1
+  above about 2.5 m/s roller speed with the default parameters.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from rig_core.contact import kernels as ck
+from rig_core.model.clock import mono_ns
+from rig_core.model.layout import DRIVE0, N_Q, ROLLER0, SPIN0, V0
+
+# --- scalar model parameters mp[] -------------------------------------------------------------
+M_G = 0  #: gravity [m/s^2]
+M_I_SPIN = 1  #: wheelset spin inertia [kg m^2]
+M_I_ROLLER = 2  #: roller spin inertia [kg m^2]
+M_C_ROLLER = 3  #: roller bearing damping [N m s/rad]
+M_KP = 4  #: drive proportional gain [N m s/rad]
+M_KI = 5  #: drive integral gain [N m/rad]
+M_TMAX = 6  #: drive torque limit [N m]
+M_BRAKE_REG = 7  #: brake regularisation spin rate [rad/s]
+M_R_ROLLER = 8  #: roller radius [m]
+M_R0 = 9  #: nominal wheel rolling radius [m]
+M_B0 = 10  #: nominal contact half distance [m]
+M_GAMMA = 11  #: ROS2 gamma
+M_MAXPEN = 12  #: fault: max penetration [m]
+M_MAXDISP = 13  #: fault: max body translation [m]
+M_MAXROT = 14  #: fault: max body rotation [rad]
+M_CONTACT_ON = 15  #: 1 with contact, 0 without (energy tests)
+M_N_POINTS = 16  #: contact points per wheel (1 or 3)
+M_RHO_TARGET = 17  #: RK4 substep bound on h * spectral radius
+M_DRIVE_ON = 18  #: 1: rollers driven by the PI drive; 0: free rollers
+N_MP = 19
+
+# --- per-frame inputs inp[] -------------------------------------------------------------------
+I_BRAKE = 0  #: brake torque magnitude per wheelset [N m] (2)
+I_OMEGA_SET = 2  #: roller spin rate set point [rad/s]
+I_EXT = 3  #: external force on body b, component k at I_EXT + 3 b + k [N] (6 x 3)
+I_ACT_K = 21  #: actuator stiffness [N/m or N m/rad]
+I_ACT_C = 22  #: actuator damping
+I_ACT_SET = 23  #: actuator set point [m or rad]
+I_ACT_IDX = 24  #: actuated position index in q (as float), < 0: none
+N_INP = 25
+
+# --- auxiliary outputs aux[] ------------------------------------------------------------------
+A_BRAKE = 0  #: applied brake torque per wheelset [N m] (2), > 0 opposing forward spin
+A_DRIVE = 2  #: drive torque per roller [N m] (4)
+A_MY = 6  #: contact torque on each wheelset spin [N m] (2)
+N_AUX = 8
+
+# --- timing phases (rig_core.plant.TIMING_PHASES order) ---------------------------------------
+PH_CONTACT = 0
+PH_COUPLINGS = 1
+PH_MASS = 2
+PH_INTEGRATOR = 3
+PH_OUTPUT = 4
+N_PHASES = 5
+
+#: Size of the linearly implicit block per wheelset.
+N_FAST = 10
+
+FAULT_NONE = 0
+FAULT_NAN = 1
+FAULT_PENETRATION = 2
+FAULT_DISPLACEMENT = 3
+FAULT_ROTATION = 4
+
+
+@njit(cache=True, error_model="numpy")
+def body_kinematics(x, pmap, P6, V6):  # type: ignore[no-untyped-def]
+    """Scatter the state into per-body 6-vectors of displacement P6 and velocity V6."""
+    nb = pmap.shape[0]
+    for b in range(nb):
+        for g in range(6):
+            i = pmap[b, g]
+            if i >= 0:
+                P6[b, g] = x[i]
+                V6[b, g] = x[V0 + i]
+            else:
+                P6[b, g] = 0.0
+                V6[b, g] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _point_motion(P6, V6, b, p, out):  # type: ignore[no-untyped-def]
+    """Displacement (out[0:3]) and velocity (out[3:6]) of the point at offset p on body b."""
+    if b < 0:
+        for k in range(6):
+            out[k] = 0.0
+        return
+    tx = P6[b, 3]
+    ty = P6[b, 4]
+    tz = P6[b, 5]
+    wx = V6[b, 3]
+    wy = V6[b, 4]
+    wz = V6[b, 5]
+    out[0] = P6[b, 0] + ty * p[2] - tz * p[1]
+    out[1] = P6[b, 1] + tz * p[0] - tx * p[2]
+    out[2] = P6[b, 2] + tx * p[1] - ty * p[0]
+    out[3] = V6[b, 0] + wy * p[2] - wz * p[1]
+    out[4] = V6[b, 1] + wz * p[0] - wx * p[2]
+    out[5] = V6[b, 2] + wx * p[1] - wy * p[0]
+
+
+@njit(cache=True, error_model="numpy")
+def _apply(F6, b, p, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
+    """Add sign * (force at offset p) to body b's generalized force."""
+    if b < 0:
+        return
+    F6[b, 0] += sign * fx
+    F6[b, 1] += sign * fy
+    F6[b, 2] += sign * fz
+    F6[b, 3] += sign * (p[1] * fz - p[2] * fy)
+    F6[b, 4] += sign * (p[2] * fx - p[0] * fz)
+    F6[b, 5] += sign * (p[0] * fy - p[1] * fx)
+
+
+@njit(cache=True, error_model="numpy")
+def coupling_forces(  # type: ignore[no-untyped-def]
+    P6,
+    V6,
+    F6,
+    bu_ab,
+    bu_pa,
+    bu_pb,
+    bu_k,
+    bu_c,
+    bu_f0,
+    bs_ab,
+    bs_pa,
+    bs_pb,
+    bs_axis,
+    bs_gap,
+    bs_k,
+    we_ab,
+    we_pa,
+    we_pb,
+    we_prm,
+    ma,
+    mb,
+):
+    """Add the forces of all coupling elements to F6 (ma, mb: float64[6] scratch)."""
+    for e in range(bu_ab.shape[0]):
+        a = bu_ab[e, 0]
+        b = bu_ab[e, 1]
+        _point_motion(P6, V6, a, bu_pa[e], ma)
+        _point_motion(P6, V6, b, bu_pb[e], mb)
+        fx = bu_f0[e, 0] + bu_k[e, 0] * (mb[0] - ma[0]) + bu_c[e, 0] * (mb[3] - ma[3])
+        fy = bu_f0[e, 1] + bu_k[e, 1] * (mb[1] - ma[1]) + bu_c[e, 1] * (mb[4] - ma[4])
+        fz = bu_f0[e, 2] + bu_k[e, 2] * (mb[2] - ma[2]) + bu_c[e, 2] * (mb[5] - ma[5])
+        _apply(F6, a, bu_pa[e], fx, fy, fz, 1.0)
+        _apply(F6, b, bu_pb[e], fx, fy, fz, -1.0)
+        for g in range(3):
+            kr = bu_k[e, 3 + g]
+            cr = bu_c[e, 3 + g]
+            if kr != 0.0 or cr != 0.0:
+                th_a = P6[a, 3 + g] if a >= 0 else 0.0
+                th_b = P6[b, 3 + g] if b >= 0 else 0.0
+                w_a = V6[a, 3 + g] if a >= 0 else 0.0
+                w_b = V6[b, 3 + g] if b >= 0 else 0.0
+                m = kr * (th_b - th_a) + cr * (w_b - w_a)
+                if a >= 0:
+                    F6[a, 3 + g] += m
+                if b >= 0:
+                    F6[b, 3 + g] -= m
+    for e in range(bs_ab.shape[0]):
+        a = bs_ab[e, 0]
+        b = bs_ab[e, 1]
+        _point_motion(P6, V6, a, bs_pa[e], ma)
+        _point_motion(P6, V6, b, bs_pb[e], mb)
+        ax = bs_axis[e]
+        d = mb[ax] - ma[ax]
+        gap = bs_gap[e]
+        f = 0.0
+        if d > gap:
+            f = bs_k[e] * (d - gap)
+        elif d < -gap:
+            f = bs_k[e] * (d + gap)
+        if f != 0.0:
+            fx = f if ax == 0 else 0.0
+            fy = f if ax == 1 else 0.0
+            fz = f if ax == 2 else 0.0
+            _apply(F6, a, bs_pa[e], fx, fy, fz, 1.0)
+            _apply(F6, b, bs_pb[e], fx, fy, fz, -1.0)
+    for e in range(we_ab.shape[0]):
+        a = we_ab[e, 0]
+        b = we_ab[e, 1]
+        _point_motion(P6, V6, a, we_pa[e], ma)
+        _point_motion(P6, V6, b, we_pb[e], mb)
+        fs = we_prm[e, 0] + we_prm[e, 1] * (mb[2] - ma[2])
+        fs = max(fs, 0.0)
+        normal = fs / we_prm[e, 2]
+        dvy = mb[4] - ma[4]
+        dvz = mb[5] - ma[5]
+        veps = we_prm[e, 4]
+        scale = we_prm[e, 3] * normal / math.sqrt(dvy * dvy + dvz * dvz + veps * veps)
+        _apply(F6, a, we_pa[e], 0.0, scale * dvy, fs + scale * dvz, 1.0)
+        _apply(F6, b, we_pb[e], 0.0, scale * dvy, fs + scale * dvz, -1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_ws(P6, V6, x, w, ws):  # type: ignore[no-untyped-def]
+    b = 4 + w
+    ws[ck.WS_Y] = P6[b, 1]
+    ws[ck.WS_Z] = P6[b, 2]
+    ws[ck.WS_ROLL] = P6[b, 3]
+    ws[ck.WS_YAW] = P6[b, 5]
+    ws[ck.WS_VX] = V6[b, 0]
+    ws[ck.WS_VY] = V6[b, 1]
+    ws[ck.WS_VZ] = V6[b, 2]
+    ws[ck.WS_ROLL_RATE] = V6[b, 3]
+    ws[ck.WS_YAW_RATE] = V6[b, 5]
+    ws[ck.WS_SPIN] = x[SPIN0 + w]
+
+
+@njit(cache=True, error_model="numpy")
+def contact_forces(  # type: ignore[no-untyped-def]
+    x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux
+):
+    """Evaluate the four wheel-roller contacts; add their loads to F6 (wheelsets)."""
+    for k in range(4):
+        troll[k] = 0.0
+    aux[A_MY] = 0.0
+    aux[A_MY + 1] = 0.0
+    if mp[M_CONTACT_ON] < 0.5:
+        for k in range(4):
+            for j in range(6):
+                cload[k, j] = 0.0
+            for p in range(ccont.shape[1]):
+                for j in range(ccont.shape[2]):
+                    ccont[k, p, j] = 0.0
+        return
+    npts = int(mp[M_N_POINTS])
+    lever = 1.0 / (mp[M_R0] + mp[M_R_ROLLER])
+    for w in range(2):
+        _fill_ws(P6, V6, x, w, ws)
+        b = 4 + w
+        for s in range(2):
+            k = 2 * w + s
+            troll[k] = ck.wheel_roller_coupling(
+                geom, y_min, dy, s, npts, ws, x[ROLLER0 + k], prm_tab[wrow[k]], cload[k], ccont[k]
+            )
+            # wheel on top of a roller: the normal leans forward when the wheelset moves
+            # forward by x, giving the (destabilising) longitudinal force N x / (r0 + R).
+            F6[b, 0] += cload[k, ck.L_FX] + cload[k, ck.L_FZ] * P6[b, 0] * lever
+            F6[b, 1] += cload[k, ck.L_FY]
+            F6[b, 2] += cload[k, ck.L_FZ]
+            F6[b, 3] += cload[k, ck.L_MX]
+            F6[b, 5] += cload[k, ck.L_MZ]
+            aux[A_MY + w] += cload[k, ck.L_MY]
+
+
+@njit(cache=True, error_model="numpy")
+def accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux):  # type: ignore[no-untyped-def]
+    """Mass and constraint phase: state derivative from the generalized forces."""
+    g = mp[M_G]
+    for i in range(N_Q):
+        b = qbody[i]
+        c = qgen[i]
+        f = F6[b, c]
+        if c == 2:
+            f -= mass6[b, 2] * g
+        if c < 3:
+            f += inp[I_EXT + 3 * b + c]
+        xd[i] = x[V0 + i]
+        xd[V0 + i] = f / mass6[b, c]
+    ia = int(inp[I_ACT_IDX])
+    if ia >= 0:
+        fa = inp[I_ACT_K] * (inp[I_ACT_SET] - x[ia]) - inp[I_ACT_C] * x[V0 + ia]
+        xd[V0 + ia] += fa / mass6[qbody[ia], qgen[ia]]
+    reg = mp[M_BRAKE_REG]
+    for w in range(2):
+        om = x[SPIN0 + w]
+        sat = om / reg
+        if sat > 1.0:
+            sat = 1.0
+        elif sat < -1.0:
+            sat = -1.0
+        tb = inp[I_BRAKE + w] * sat
+        aux[A_BRAKE + w] = tb
+        xd[SPIN0 + w] = (aux[A_MY + w] - tb) / mp[M_I_SPIN]
+    om_set = inp[I_OMEGA_SET]
+    tmax = mp[M_TMAX]
+    for k in range(4):
+        om = x[ROLLER0 + k]
+        t_drive = 0.0
+        dint = 0.0
+        if mp[M_DRIVE_ON] > 0.5:
+            e = om_set - om
+            tu = mp[M_KP] * e + mp[M_KI] * x[DRIVE0 + k]
+            t_drive = tu
+            dint = e
+            if tu > tmax:
+                t_drive = tmax
+                if e > 0.0:
+                    dint = 0.0
+            elif tu < -tmax:
+                t_drive = -tmax
+                if e < 0.0:
+                    dint = 0.0
+        aux[A_DRIVE + k] = t_drive
+        xd[DRIVE0 + k] = dint
+        xd[ROLLER0 + k] = (troll[k] + t_drive - mp[M_C_ROLLER] * om) / mp[M_I_ROLLER]
+
+
+@njit(cache=True, error_model="numpy")
+def rhs(  # type: ignore[no-untyped-def]
+    x,
+    xd,
+    inp,
+    mp,
+    mass6,
+    pmap,
+    qbody,
+    qgen,
+    bu_ab,
+    bu_pa,
+    bu_pb,
+    bu_k,
+    bu_c,
+    bu_f0,
+    bs_ab,
+    bs_pa,
+    bs_pb,
+    bs_axis,
+    bs_gap,
+    bs_k,
+    we_ab,
+    we_pa,
+    we_pb,
+    we_prm,
+    geom,
+    y_min,
+    dy,
+    prm_tab,
+    wrow,
+    P6,
+    V6,
+    F6,
+    ws,
+    cload,
+    ccont,
+    troll,
+    aux,
+    ma,
+    mb,
+    tacc,
+    timing,
+):
+    """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing."""
+    t0 = 0
+    if timing:
+        t0 = mono_ns()
+    body_kinematics(x, pmap, P6, V6)
+    for b in range(F6.shape[0]):
+        for c in range(6):
+            F6[b, c] = 0.0
+    contact_forces(x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux)
+    if timing:
+        t1 = mono_ns()
+        tacc[PH_CONTACT] += t1 - t0
+        t0 = t1
+    coupling_forces(
+        P6,
+        V6,
+        F6,
+        bu_ab,
+        bu_pa,
+        bu_pb,
+        bu_k,
+        bu_c,
+        bu_f0,
+        bs_ab,
+        bs_pa,
+        bs_pb,
+        bs_axis,
+        bs_gap,
+        bs_k,
+        we_ab,
+        we_pa,
+        we_pb,
+        we_prm,
+        ma,
+        mb,
+    )
+    if timing:
+        t1 = mono_ns()
+        tacc[PH_COUPLINGS] += t1 - t0
+        t0 = t1
+    accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
+    if timing:
+        tacc[PH_MASS] += mono_ns() - t0
+
+
+@njit(cache=True, error_model="numpy")
+def _wheelset_block_acc(
+    w,
+    x,
+    P6,
+    V6,
+    mp,
+    mass6,
+    geom,
+    y_min,
+    dy,
+    prm_tab,
+    wrow,  # type: ignore[no-untyped-def]
+    ws,
+    cload,
+    ccont,
+    acc,
+):
+    """Contact-only accelerations of the fast block of wheelset w."""
+    npts = int(mp[M_N_POINTS])
+    _fill_ws(P6, V6, x, w, ws)
+    b = 4 + w
+    for j in range(N_FAST):
+        acc[j] = 0.0
+    acc[0] = V6[b, 2]
+    acc[1] = V6[b, 3]
+    for s in range(2):
+        k = 2 * w + s
+        tr = ck.wheel_roller_coupling(
+            geom, y_min, dy, s, npts, ws, x[ROLLER0 + k], prm_tab[wrow[k]], cload[k], ccont[k]
+        )
+        acc[2] += cload[k, ck.L_FX] / mass6[b, 0]
+        acc[3] += cload[k, ck.L_FY] / mass6[b, 1]
+        acc[4] += cload[k, ck.L_FZ] / mass6[b, 2]
+        acc[5] += cload[k, ck.L_MX] / mass6[b, 3]
+        acc[6] += cload[k, ck.L_MZ] / mass6[b, 5]
+        acc[7] += cload[k, ck.L_MY] / mp[M_I_SPIN]
+        acc[8 + s] = tr / mp[M_I_ROLLER]
+
+
+@njit(cache=True, error_model="numpy")
+def fast_jacobian(  # type: ignore[no-untyped-def]
+    x,
+    xp,
+    mp,
+    mass6,
+    pmap,
+    fidx,
+    geom,
+    y_min,
+    dy,
+    prm_tab,
+    wrow,
+    P6,
+    V6,
+    ws,
+    cload,
+    ccont,
+    jac,
+    acc0,
+    acc1,
+):
+    """Finite-difference Jacobian jac[w] (10 x 10) of the contact-coupled block of wheelset w.
+
+    Block order: z, roll, and the rates of x, y, z, roll, yaw, spin, roller left, roller right.
+    The drive and brake contributions to the diagonal are added analytically.
+    """
+    r0 = mp[M_R0]
+    rr = mp[M_R_ROLLER]
+    b0 = mp[M_B0]
+    for i in range(x.shape[0]):
+        xp[i] = x[i]
+    for w in range(2):
+        body_kinematics(xp, pmap, P6, V6)
+        _wheelset_block_acc(
+            w, xp, P6, V6, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, acc0
+        )
+        vref = abs(x[ROLLER0 + 2 * w] * rr)
+        vref = max(vref, 1.0)
+        dv = 1.0e-6 * vref
+        for j in range(N_FAST):
+            if j == 0:
+                step = 1.0e-8
+            elif j == 1:
+                step = 1.0e-8 / b0
+            elif j in (5, 6):
+                step = dv / b0
+            elif j == 7:
+                step = dv / r0
+            elif j >= 8:
+                step = dv / rr
+            else:
+                step = dv
+            i = fidx[w, j]
+            xp[i] = x[i] + step
+            body_kinematics(xp, pmap, P6, V6)
+            _wheelset_block_acc(
+                w, xp, P6, V6, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, acc1
+            )
+            xp[i] = x[i]
+            inv = 1.0 / step
+            for r in range(N_FAST):
+                jac[w, r, j] = (acc1[r] - acc0[r]) * inv
+        # drive P gain (analytic diagonal term; the brake stick band is not stiff)
+        if mp[M_DRIVE_ON] > 0.5:
+            jac[w, 8, 8] -= mp[M_KP] / mp[M_I_ROLLER]
+            jac[w, 9, 9] -= mp[M_KP] / mp[M_I_ROLLER]
+
+
+@njit(cache=True, error_model="numpy")
+def lu_factor_blocks(jac, gamma_h, lu, piv):  # type: ignore[no-untyped-def]
+    """LU factors (partial pivoting) of W = I - gamma_h * J for each block."""
+    n = N_FAST
+    for w in range(jac.shape[0]):
+        for r in range(n):
+            for c in range(n):
+                lu[w, r, c] = (1.0 if r == c else 0.0) - gamma_h * jac[w, r, c]
+        for c in range(n):
+            p = c
+            big = abs(lu[w, c, c])
+            for r in range(c + 1, n):
+                if abs(lu[w, r, c]) > big:
+                    big = abs(lu[w, r, c])
+                    p = r
+            piv[w, c] = p
+            if p != c:
+                for k in range(n):
+                    tmp = lu[w, c, k]
+                    lu[w, c, k] = lu[w, p, k]
+                    lu[w, p, k] = tmp
+            d = lu[w, c, c]
+            for r in range(c + 1, n):
+                lu[w, r, c] /= d
+                f = lu[w, r, c]
+                for k in range(c + 1, n):
+                    lu[w, r, k] -= f * lu[w, c, k]
+
+
+@njit(cache=True, error_model="numpy")
+def solve_blocks(vec, fidx, lu, piv, tmp):  # type: ignore[no-untyped-def]
+    """In place: vec[fidx[w]] <- W_w^-1 vec[fidx[w]] for both wheelset blocks."""
+    n = N_FAST
+    for w in range(lu.shape[0]):
+        for j in range(n):
+            tmp[j] = vec[fidx[w, j]]
+        for c in range(n):
+            p = piv[w, c]
+            if p != c:
+                t = tmp[c]
+                tmp[c] = tmp[p]
+                tmp[p] = t
+        for r in range(1, n):
+            s = tmp[r]
+            for k in range(r):
+                s -= lu[w, r, k] * tmp[k]
+            tmp[r] = s
+        for r in range(n - 1, -1, -1):
+            s = tmp[r]
+            for k in range(r + 1, n):
+                s -= lu[w, r, k] * tmp[k]
+            tmp[r] = s / lu[w, r, r]
+        for j in range(n):
+            vec[fidx[w, j]] = tmp[j]
+
+
+@njit(cache=True, error_model="numpy")
+def spectral_radius(jac, vec, tmp):  # type: ignore[no-untyped-def]
+    """Largest |eigenvalue| estimate over the blocks (power iteration, 30 sweeps)."""
+    n = N_FAST
+    rho = 0.0
+    for w in range(jac.shape[0]):
+        for j in range(n):
+            vec[j] = 1.0 + 0.1 * j
+        est = 0.0
+        for _ in range(30):
+            nrm = 0.0
+            for r in range(n):
+                s = 0.0
+                for c in range(n):
+                    s += jac[w, r, c] * vec[c]
+                tmp[r] = s
+                nrm += s * s
+            nrm = math.sqrt(nrm)
+            if nrm == 0.0:
+                break
+            vn = 0.0
+            for r in range(n):
+                vn += vec[r] * vec[r]
+            est = nrm / math.sqrt(vn)
+            for r in range(n):
+                vec[r] = tmp[r] / nrm
+        rho = max(rho, est)
+    return rho
+
+
+@njit(cache=True, error_model="numpy")
+def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
+    """Fault code of state x (FAULT_*); qkind[i] = 0 translation, 1 rotation."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return FAULT_NAN
+    for i in range(N_Q):
+        if qkind[i] == 0:
+            if abs(x[i]) > mp[M_MAXDISP]:
+                return FAULT_DISPLACEMENT
+        elif abs(x[i]) > mp[M_MAXROT]:
+            return FAULT_ROTATION
+    b0 = mp[M_B0]
+    for w in range(2):
+        z = x[fidx[w, 0]]
+        roll = x[fidx[w, 1]]
+        if -(z + b0 * roll) > mp[M_MAXPEN] or -(z - b0 * roll) > mp[M_MAXPEN]:
+            return FAULT_PENETRATION
+    return FAULT_NONE
+
+
+@njit(cache=True, error_model="numpy")
+def frame_step(  # type: ignore[no-untyped-def]
+    method,
+    x,
+    n_steps,
+    h,
+    refresh,
+    timing,
+    nsub,
+    inp,
+    mp,
+    mass6,
+    pmap,
+    qbody,
+    qgen,
+    bu_ab,
+    bu_pa,
+    bu_pb,
+    bu_k,
+    bu_c,
+    bu_f0,
+    bs_ab,
+    bs_pa,
+    bs_pb,
+    bs_axis,
+    bs_gap,
+    bs_k,
+    we_ab,
+    we_pa,
+    we_pb,
+    we_prm,
+    geom,
+    y_min,
+    dy,
+    prm_tab,
+    wrow,
+    P6,
+    V6,
+    F6,
+    ws,
+    cload,
+    ccont,
+    troll,
+    aux,
+    ma,
+    mb,
+    tacc,
+    fidx,
+    jac,
+    lu,
+    piv,
+    tmpn,
+    tmpn2,
+    acc0,
+    acc1,
+    xp,
+    xs,
+    f1,
+    f2,
+    f3,
+    f4,
+    k1,
+    k2,
+):
+    """Advance x in place by one output frame of n_steps steps of size h.
+
+    method 0: linearly implicit Heun (ROS2 W-method, real-time variant);
+    method 1: RK4 with nsub[0] substeps per step (full variant).
+    refresh: recompute the block Jacobian (and the LU factors / substep count) first.
+    Phase times [ns] are added to tacc when timing.
+    """
+    t_frame = 0
+    acc_before = 0
+    if timing:
+        t_frame = mono_ns()
+        acc_before = tacc[PH_CONTACT] + tacc[PH_COUPLINGS] + tacc[PH_MASS]
+    if refresh:
+        tj = 0
+        if timing:
+            tj = mono_ns()
+        fast_jacobian(
+            x,
+            xp,
+            mp,
+            mass6,
+            pmap,
+            fidx,
+            geom,
+            y_min,
+            dy,
+            prm_tab,
+            wrow,
+            P6,
+            V6,
+            ws,
+            cload,
+            ccont,
+            jac,
+            acc0,
+            acc1,
+        )
+        if timing:
+            tacc[PH_CONTACT] += mono_ns() - tj
+        if method == 0:
+            lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
+        else:
+            rho = spectral_radius(jac, tmpn, tmpn2)
+            n = int(math.ceil(h * rho / mp[M_RHO_TARGET]))
+            nsub[0] = n if n > 1 else 1
+    n_state = x.shape[0]
+    if method == 0:
+        for _ in range(n_steps):
+            rhs(
+                x,
+                f1,
+                inp,
+                mp,
+                mass6,
+                pmap,
+                qbody,
+                qgen,
+                bu_ab,
+                bu_pa,
+                bu_pb,
+                bu_k,
+                bu_c,
+                bu_f0,
+                bs_ab,
+                bs_pa,
+                bs_pb,
+                bs_axis,
+                bs_gap,
+                bs_k,
+                we_ab,
+                we_pa,
+                we_pb,
+                we_prm,
+                geom,
+                y_min,
+                dy,
+                prm_tab,
+                wrow,
+                P6,
+                V6,
+                F6,
+                ws,
+                cload,
+                ccont,
+                troll,
+                aux,
+                ma,
+                mb,
+                tacc,
+                timing,
+            )
+            for i in range(n_state):
+                k1[i] = f1[i]
+            solve_blocks(k1, fidx, lu, piv, tmpn)
+            for i in range(n_state):
+                xs[i] = x[i] + h * k1[i]
+            rhs(
+                xs,
+                f2,
+                inp,
+                mp,
+                mass6,
+                pmap,
+                qbody,
+                qgen,
+                bu_ab,
+                bu_pa,
+                bu_pb,
+                bu_k,
+                bu_c,
+                bu_f0,
+                bs_ab,
+                bs_pa,
+                bs_pb,
+                bs_axis,
+                bs_gap,
+                bs_k,
+                we_ab,
+                we_pa,
+                we_pb,
+                we_prm,
+                geom,
+                y_min,
+                dy,
+                prm_tab,
+                wrow,
+                P6,
+                V6,
+                F6,
+                ws,
+                cload,
+                ccont,
+                troll,
+                aux,
+                ma,
+                mb,
+                tacc,
+                timing,
+            )
+            for i in range(n_state):
+                k2[i] = f2[i] - 2.0 * k1[i]
+            solve_blocks(k2, fidx, lu, piv, tmpn)
+            for i in range(n_state):
+                x[i] += h * (1.5 * k1[i] + 0.5 * k2[i])
+    else:
+        ns = nsub[0]
+        hs = h / ns
+        for _ in range(n_steps * ns):
+            rhs(
+                x,
+                f1,
+                inp,
+                mp,
+                mass6,
+                pmap,
+                qbody,
+                qgen,
+                bu_ab,
+                bu_pa,
+                bu_pb,
+                bu_k,
+                bu_c,
+                bu_f0,
+                bs_ab,
+                bs_pa,
+                bs_pb,
+                bs_axis,
+                bs_gap,
+                bs_k,
+                we_ab,
+                we_pa,
+                we_pb,
+                we_prm,
+                geom,
+                y_min,
+                dy,
+                prm_tab,
+                wrow,
+                P6,
+                V6,
+                F6,
+                ws,
+                cload,
+                ccont,
+                troll,
+                aux,
+                ma,
+                mb,
+                tacc,
+                timing,
+            )
+            for i in range(n_state):
+                xs[i] = x[i] + 0.5 * hs * f1[i]
+            rhs(
+                xs,
+                f2,
+                inp,
+                mp,
+                mass6,
+                pmap,
+                qbody,
+                qgen,
+                bu_ab,
+                bu_pa,
+                bu_pb,
+                bu_k,
+                bu_c,
+                bu_f0,
+                bs_ab,
+                bs_pa,
+                bs_pb,
+                bs_axis,
+                bs_gap,
+                bs_k,
+                we_ab,
+                we_pa,
+                we_pb,
+                we_prm,
+                geom,
+                y_min,
+                dy,
+                prm_tab,
+                wrow,
+                P6,
+                V6,
+                F6,
+                ws,
+                cload,
+                ccont,
+                troll,
+                aux,
+                ma,
+                mb,
+                tacc,
+                timing,
+            )
+            for i in range(n_state):
+                xs[i] = x[i] + 0.5 * hs * f2[i]
+            rhs(
+                xs,
+                f3,
+                inp,
+                mp,
+                mass6,
+                pmap,
+                qbody,
+                qgen,
+                bu_ab,
+                bu_pa,
+                bu_pb,
+                bu_k,
+                bu_c,
+                bu_f0,
+                bs_ab,
+                bs_pa,
+                bs_pb,
+                bs_axis,
+                bs_gap,
+                bs_k,
+                we_ab,
+                we_pa,
+                we_pb,
+                we_prm,
+                geom,
+                y_min,
+                dy,
+                prm_tab,
+                wrow,
+                P6,
+                V6,
+                F6,
+                ws,
+                cload,
+                ccont,
+                troll,
+                aux,
+                ma,
+                mb,
+                tacc,
+                timing,
+            )
+            for i in range(n_state):
+                xs[i] = x[i] + hs * f3[i]
+            rhs(
+                xs,
+                f4,
+                inp,
+                mp,
+                mass6,
+                pmap,
+                qbody,
+                qgen,
+                bu_ab,
+                bu_pa,
+                bu_pb,
+                bu_k,
+                bu_c,
+                bu_f0,
+                bs_ab,
+                bs_pa,
+                bs_pb,
+                bs_axis,
+                bs_gap,
+                bs_k,
+                we_ab,
+                we_pa,
+                we_pb,
+                we_prm,
+                geom,
+                y_min,
+                dy,
+                prm_tab,
+                wrow,
+                P6,
+                V6,
+                F6,
+                ws,
+                cload,
+                ccont,
+                troll,
+                aux,
+                ma,
+                mb,
+                tacc,
+                timing,
+            )
+            c6 = hs / 6.0
+            for i in range(n_state):
+                x[i] += c6 * (f1[i] + 2.0 * f2[i] + 2.0 * f3[i] + f4[i])
+    if timing:
+        total = mono_ns() - t_frame
+        inner = tacc[PH_CONTACT] + tacc[PH_COUPLINGS] + tacc[PH_MASS] - acc_before
+        tacc[PH_INTEGRATOR] += total - inner
+
+
+#: Columns of the per-frame record of run_frames: time, state, aux, per-wheel contact summary.
+N_WHEEL_SUMMARY = 5  #: normal force, Fx, Fy (sums over points), adhesion, longitudinal creepage
+WS_SUM_N = 0
+WS_SUM_FX = 1
+WS_SUM_FY = 2
+WS_SUM_ADH = 3
+WS_SUM_NUX = 4
+
+
+@njit(cache=True, error_model="numpy")
+def wheel_summary(ccont, out):  # type: ignore[no-untyped-def]
+    """Per-wheel sums over contact points: out[k, WS_SUM_*]."""
+    for k in range(4):
+        n = 0.0
+        fx = 0.0
+        fy = 0.0
+        nux = 0.0
+        for p in range(ccont.shape[1]):
+            if ccont[k, p, ck.CF_ACTIVE] > 0.5:
+                n += ccont[k, p, ck.CF_N]
+                fx += ccont[k, p, ck.CF_FX]
+                fy += ccont[k, p, ck.CF_FY]
+                if p == 0:
+                    nux = ccont[k, p, ck.CF_NUX]
+        out[k, WS_SUM_N] = n
+        out[k, WS_SUM_FX] = fx
+        out[k, WS_SUM_FY] = fy
+        out[k, WS_SUM_ADH] = math.sqrt(fx * fx + fy * fy) / n if n > 0.0 else 0.0
+        out[k, WS_SUM_NUX] = nux
+
+
+@njit(cache=True, error_model="numpy")
+def run_frames(  # type: ignore[no-untyped-def]
+    method,
+    x,
+    n_frames,
+    frame0,
+    jac_interval,
+    timing_interval,
+    n_steps,
+    h,
+    nsub,
+    inp_seq,
+    wrow_seq,
+    rec,
+    summ,
+    qkind,
+    xd,
+    xb,
+    mp,
+    mass6,
+    pmap,
+    qbody,
+    qgen,
+    bu_ab,
+    bu_pa,
+    bu_pb,
+    bu_k,
+    bu_c,
+    bu_f0,
+    bs_ab,
+    bs_pa,
+    bs_pb,
+    bs_axis,
+    bs_gap,
+    bs_k,
+    we_ab,
+    we_pa,
+    we_pb,
+    we_prm,
+    geom,
+    y_min,
+    dy,
+    prm_tab,
+    wrow,
+    P6,
+    V6,
+    F6,
+    ws,
+    cload,
+    ccont,
+    troll,
+    aux,
+    ma,
+    mb,
+    tacc,
+    fidx,
+    jac,
+    lu,
+    piv,
+    tmpn,
+    tmpn2,
+    acc0,
+    acc1,
+    xp,
+    xs,
+    f1,
+    f2,
+    f3,
+    f4,
+    k1,
+    k2,
+):
+    """Run n_frames output frames with per-frame inputs; record each frame.
+
+    inp_seq: float64[n_frames, N_INP]; wrow_seq: int64[n_frames, 4] friction rows;
+    rec: float64[n_frames, 1 + N_STATE + N_AUX + 4 * N_WHEEL_SUMMARY] (filled when its first
+    dimension is >= n_frames, else not written). frame0: index of the first frame (sets the
+    Jacobian refresh and timing sample schedule). Returns (frames done, fault code); stops at
+    the first fault with x holding the last good state.
+    """
+    n_state = x.shape[0]
+    record = rec.shape[0] >= n_frames
+    for f in range(n_frames):
+        frame = frame0 + f
+        for k in range(4):
+            wrow[k] = wrow_seq[f, k]
+        inp = inp_seq[f]
+        refresh = frame % jac_interval == 0
+        timing = frame % timing_interval == 0
+        for i in range(n_state):
+            xb[i] = x[i]
+        frame_step(
+            method,
+            x,
+            n_steps,
+            h,
+            refresh,
+            timing,
+            nsub,
+            inp,
+            mp,
+            mass6,
+            pmap,
+            qbody,
+            qgen,
+            bu_ab,
+            bu_pa,
+            bu_pb,
+            bu_k,
+            bu_c,
+            bu_f0,
+            bs_ab,
+            bs_pa,
+            bs_pb,
+            bs_axis,
+            bs_gap,
+            bs_k,
+            we_ab,
+            we_pa,
+            we_pb,
+            we_prm,
+            geom,
+            y_min,
+            dy,
+            prm_tab,
+            wrow,
+            P6,
+            V6,
+            F6,
+            ws,
+            cload,
+            ccont,
+            troll,
+            aux,
+            ma,
+            mb,
+            tacc,
+            fidx,
+            jac,
+            lu,
+            piv,
+            tmpn,
+            tmpn2,
+            acc0,
+            acc1,
+            xp,
+            xs,
+            f1,
+            f2,
+            f3,
+            f4,
+            k1,
+            k2,
+        )
+        t0 = 0
+        if timing:
+            t0 = mono_ns()
+        code = check_fault(x, mp, qkind, fidx)
+        if code != FAULT_NONE:
+            for i in range(n_state):
+                x[i] = xb[i]
+            return f, code
+        rhs(
+            x,
+            xd,
+            inp,
+            mp,
+            mass6,
+            pmap,
+            qbody,
+            qgen,
+            bu_ab,
+            bu_pa,
+            bu_pb,
+            bu_k,
+            bu_c,
+            bu_f0,
+            bs_ab,
+            bs_pa,
+            bs_pb,
+            bs_axis,
+            bs_gap,
+            bs_k,
+            we_ab,
+            we_pa,
+            we_pb,
+            we_prm,
+            geom,
+            y_min,
+            dy,
+            prm_tab,
+            wrow,
+            P6,
+            V6,
+            F6,
+            ws,
+            cload,
+            ccont,
+            troll,
+            aux,
+            ma,
+            mb,
+            tacc,
+            False,
+        )
+        if record:
+            rec[f, 0] = (frame + 1) * n_steps * h
+            for i in range(n_state):
+                rec[f, 1 + i] = x[i]
+            for i in range(N_AUX):
+                rec[f, 1 + n_state + i] = aux[i]
+            wheel_summary(ccont, summ)
+            c = 1 + n_state + N_AUX
+            for k in range(4):
+                for j in range(N_WHEEL_SUMMARY):
+                    rec[f, c + N_WHEEL_SUMMARY * k + j] = summ[k, j]
+        if timing:
+            tacc[PH_OUTPUT] += mono_ns() - t0
+    return n_frames, FAULT_NONE

@@ -1,0 +1,681 @@
+"""The multibody model of the 1:4 bogie on four rollers: one API for both variants.
+
+``RigModel(params=..., variant="realtime" | "full", scenario=...)`` satisfies the
+:class:`rig_core.plant.Plant` protocol. The real-time variant (the paper's RT-SBTR) uses single
+point contact, equivalent couplings and linearly implicit Heun; the full variant (SBTR) uses
+three-point contact, all coupling elements including the friction wedges, and RK4. Both use a
+fixed step of 0.25 ms and report every 1 ms (4 steps per frame) by default.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from rig_core.contact import ContactModel
+from rig_core.contact import kernels as ck
+from rig_core.model import kernels as K
+from rig_core.model.couplings import CouplingArrays, Variant, build_couplings, mass_matrix
+from rig_core.model.errors import ParameterError
+from rig_core.model.layout import (
+    BODY_DOFS,
+    BODY_NAMES,
+    DRIVE0,
+    GENERALIZED,
+    N_BODIES,
+    N_Q,
+    N_STATE,
+    ROLLER0,
+    SPIN0,
+    STATE,
+    STATE_INDEX,
+    V0,
+    position_map,
+)
+from rig_core.model.parameters import RigParameters, load_parameters
+from rig_core.model.scenarios import Scenario
+from rig_core.plant import (
+    MAX_POINTS_PER_WHEEL,
+    N_CONTACT_FIELDS,
+    N_CONTACT_SLOTS,
+    TIMING_PHASES,
+    FloatArray,
+    FrameOutput,
+    FrictionCondition,
+    PlantInputs,
+)
+
+IntArray = npt.NDArray[np.int64]
+
+#: Record columns of :meth:`RigModel.run` (time, state names, aux, per-wheel contact sums).
+AUX_NAMES: tuple[str, ...] = (
+    "brake_torque_front",
+    "brake_torque_rear",
+    "drive_torque_0",
+    "drive_torque_1",
+    "drive_torque_2",
+    "drive_torque_3",
+    "contact_spin_torque_front",
+    "contact_spin_torque_rear",
+)
+WHEEL_SUMMARY_NAMES: tuple[str, ...] = ("normal_force", "fx", "fy", "adhesion", "creepage_x")
+RECORD_COLUMNS: tuple[str, ...] = (
+    ("time",)
+    + tuple(e.name for e in STATE)
+    + AUX_NAMES
+    + tuple(f"wheel_{k}.{n}" for k in range(4) for n in WHEEL_SUMMARY_NAMES)
+)
+_FAULT_TEXT = {
+    K.FAULT_NAN: "non-finite state (integration blew up)",
+    K.FAULT_PENETRATION: "runaway wheel-roller penetration",
+    K.FAULT_DISPLACEMENT: "body displacement beyond the fault limit",
+    K.FAULT_ROTATION: "body rotation beyond the small-rotation limit",
+}
+
+
+@dataclass(frozen=True)
+class _Contact:
+    model: ContactModel
+    prm_tab: FloatArray
+    dry_row: int
+    wet_row: int
+
+
+class RigModel:
+    """Bogie roller rig multibody model (see the module docstring).
+
+    Args:
+        params: validated parameters (default: the packaged file).
+        variant: "realtime" (RT-SBTR) or "full" (SBTR).
+        scenario: initial state and quasi-static actuator source (initial roller speed);
+            None: a run at rest.
+        step_size: integration step [s] (default from the parameters, 0.25 ms).
+        steps_per_frame: steps per output frame (default 4).
+        contact: override of the contact model (default: built from contact.yaml with 1 or 3
+            points by variant).
+        contact_enabled: False removes the wheel-roller contact (energy tests).
+        drive_enabled: False leaves the rollers undriven.
+    """
+
+    def __init__(
+        self,
+        *,
+        params: RigParameters | None = None,
+        variant: Variant = "realtime",
+        scenario: Scenario | None = None,
+        step_size: float | None = None,
+        steps_per_frame: int | None = None,
+        contact: ContactModel | None = None,
+        contact_enabled: bool = True,
+        drive_enabled: bool = True,
+        couplings: CouplingArrays | None = None,
+    ) -> None:
+        if variant not in ("realtime", "full"):
+            raise ParameterError(f"variant = {variant!r}; allowed: 'realtime', 'full'")
+        p = params if params is not None else load_parameters()
+        self._p = p
+        self._variant: Variant = variant
+        self._scenario = scenario
+        h = p.f("integration.step_size") if step_size is None else float(step_size)
+        n = p.i("integration.steps_per_frame") if steps_per_frame is None else int(steps_per_frame)
+        if not (1e-7 <= h <= 1e-3) or not 1 <= n <= 100000:
+            raise ParameterError(
+                f"step_size = {h!r} must be in [1e-7, 1e-3] s and steps_per_frame = {n!r} in [1, 1e5]"
+            )
+        self._h = h
+        self._n = n
+        self._method = 0 if variant == "realtime" else 1
+        cm = (
+            contact
+            if contact is not None
+            else ContactModel.from_config(n_points=1 if variant == "realtime" else 3)
+        )
+        self._contact = _Contact(
+            model=cm,
+            prm_tab=np.ascontiguousarray(cm.params, dtype=float).copy(),
+            dry_row=cm.friction_set_index(p.s("contact.dry_set")),
+            wet_row=cm.friction_set_index(p.s("contact.wet_set")),
+        )
+        self._cp = couplings if couplings is not None else build_couplings(p, variant)
+        self._r0 = float(cm.config.wheel_radius)
+        self._R = float(cm.config.roller_radius)
+        self._b0 = float(cm.config.contact_half_distance)
+
+        mp = np.zeros(K.N_MP)
+        mp[K.M_G] = p.f("gravity")
+        mp[K.M_I_SPIN] = p.vec3("bodies.wheelset.inertia")[1]
+        mp[K.M_I_ROLLER] = p.f("bodies.roller.spin_inertia")
+        mp[K.M_C_ROLLER] = p.f("bodies.roller.bearing_damping")
+        mp[K.M_KP] = p.f("drive.kp")
+        mp[K.M_KI] = p.f("drive.ki")
+        mp[K.M_TMAX] = p.f("drive.torque_limit")
+        mp[K.M_BRAKE_REG] = p.f("brake.regularisation_speed")
+        mp[K.M_R_ROLLER] = self._R
+        mp[K.M_R0] = self._r0
+        mp[K.M_B0] = self._b0
+        mp[K.M_GAMMA] = 1.0 + 1.0 / math.sqrt(2.0)
+        mp[K.M_MAXPEN] = p.f("faults.max_penetration")
+        mp[K.M_MAXDISP] = p.f("faults.max_displacement")
+        mp[K.M_MAXROT] = p.f("faults.max_rotation")
+        mp[K.M_CONTACT_ON] = 1.0 if contact_enabled else 0.0
+        mp[K.M_N_POINTS] = float(cm.n_points)
+        mp[K.M_RHO_TARGET] = 2.0
+        mp[K.M_DRIVE_ON] = 1.0 if drive_enabled else 0.0
+        self._mp = mp
+        self._mass6 = mass_matrix(p)
+        self._pmap = position_map()
+        qb = np.zeros(N_Q, dtype=np.int64)
+        qg = np.zeros(N_Q, dtype=np.int64)
+        qk = np.zeros(N_Q, dtype=np.int64)
+        for b in range(N_BODIES):
+            for g in range(6):
+                i = self._pmap[b, g]
+                if i >= 0:
+                    qb[i], qg[i], qk[i] = b, g, 1 if g >= 3 else 0
+        self._qbody, self._qgen, self._qkind = qb, qg, qk
+        fidx = np.zeros((2, K.N_FAST), dtype=np.int64)
+        for w, body in enumerate(("wheelset_front", "wheelset_rear")):
+            fidx[w] = [
+                STATE_INDEX[f"{body}.z"],
+                STATE_INDEX[f"{body}.roll"],
+                STATE_INDEX[f"{body}.x_rate"],
+                STATE_INDEX[f"{body}.y_rate"],
+                STATE_INDEX[f"{body}.z_rate"],
+                STATE_INDEX[f"{body}.roll_rate"],
+                STATE_INDEX[f"{body}.yaw_rate"],
+                SPIN0 + w,
+                ROLLER0 + 2 * w,
+                ROLLER0 + 2 * w + 1,
+            ]
+        self._fidx = fidx
+
+        # work arrays (allocated once)
+        z = np.zeros
+        self._x = z(N_STATE)
+        self._x0 = z(N_STATE)
+        self._w = dict(
+            P6=z((N_BODIES, 6)),
+            V6=z((N_BODIES, 6)),
+            F6=z((N_BODIES, 6)),
+            ws=z(ck.N_WS),
+            cload=z((4, ck.N_LOAD)),
+            ccont=z((4, MAX_POINTS_PER_WHEEL, N_CONTACT_FIELDS)),
+            troll=z(4),
+            aux=z(K.N_AUX),
+            ma=z(6),
+            mb=z(6),
+        )
+        self._tacc = np.zeros(K.N_PHASES, dtype=np.int64)
+        self._jac = z((2, K.N_FAST, K.N_FAST))
+        self._lu = z((2, K.N_FAST, K.N_FAST))
+        self._piv = np.zeros((2, K.N_FAST), dtype=np.int64)
+        self._nsub = np.ones(1, dtype=np.int64)
+        self._s = [z(K.N_FAST), z(K.N_FAST), z(K.N_FAST), z(K.N_FAST)] + [
+            z(N_STATE) for _ in range(10)
+        ]
+        self._wrow = np.zeros(4, dtype=np.int64)
+        self._custom_rows = np.full(4, self._contact.dry_row, dtype=np.int64)
+        self._inp_buf = z((1, K.N_INP))
+        self._wrow_buf = np.zeros((1, 4), dtype=np.int64)
+        self._norec = z((0, len(RECORD_COLUMNS)))
+        self._summ = z((4, K.N_WHEEL_SUMMARY))
+        self._jac_interval = p.i("integration.jacobian_interval")
+        self._timing_interval = p.i("integration.timing_sample_interval")
+        self._act_idx = -1.0
+        if scenario is not None and scenario.actuator is not None:
+            self._act_idx = float(STATE_INDEX[scenario.actuator.dof])
+        self._frame = 0
+        self._healthy = True
+        self._fault = ""
+        self._phase_ns: dict[str, int] = dict.fromkeys(TIMING_PHASES, 0)
+        self._last_out: FrameOutput | None = None
+        self._static_dz = self._static_penetration()
+        self.reset()
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def frame_period(self) -> float:
+        """Output period [s]."""
+        return self._h * self._n
+
+    @property
+    def step_size(self) -> float:
+        """Integration step [s]."""
+        return self._h
+
+    @property
+    def steps_per_frame(self) -> int:
+        """Integration steps per output frame."""
+        return self._n
+
+    @property
+    def variant(self) -> Variant:
+        """ "realtime" or "full"."""
+        return self._variant
+
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        """Rows of PlantInputs.external_force."""
+        return BODY_NAMES
+
+    @property
+    def friction_set_names(self) -> tuple[str, ...]:
+        """Named contact friction sets (for CUSTOM)."""
+        return self._contact.model.friction_set_names
+
+    @property
+    def nominal_wheel_radius(self) -> float:
+        """r0 [m]."""
+        return self._r0
+
+    @property
+    def roller_radius(self) -> float:
+        """Roller radius [m]."""
+        return self._R
+
+    @property
+    def parameters(self) -> RigParameters:
+        """The validated parameters."""
+        return self._p
+
+    @property
+    def couplings(self) -> CouplingArrays:
+        """The coupling element arrays."""
+        return self._cp
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self._frame * self.frame_period
+
+    @property
+    def frame_index(self) -> int:
+        """Frames since reset."""
+        return self._frame
+
+    @property
+    def substeps(self) -> int:
+        """Current RK4 substeps per step (full variant; 1 for the real-time variant)."""
+        return int(self._nsub[0])
+
+    @property
+    def block_jacobian(self) -> FloatArray:
+        """Copy of the last contact-block Jacobian, float64[2, 10, 10]."""
+        return np.array(self._jac)
+
+    @property
+    def state(self) -> FloatArray:
+        """Copy of the state vector (layout in rig_core.model.layout)."""
+        return np.array(self._x)
+
+    def set_state(self, x: npt.ArrayLike) -> None:
+        """Overwrite the state vector (validated: shape and finiteness)."""
+        arr = np.asarray(x, dtype=float)
+        if arr.shape != (N_STATE,) or not np.all(np.isfinite(arr)):
+            raise ParameterError(f"state must be {N_STATE} finite floats, got shape {arr.shape}")
+        self._x[:] = arr
+
+    def set_friction_set(self, wheel: int, name: str) -> None:
+        """Friction set used by ``wheel`` (0..3, -1 all) under FrictionCondition.CUSTOM."""
+        if wheel not in (-1, 0, 1, 2, 3):
+            raise ParameterError(f"wheel = {wheel!r}; allowed -1 (all) or 0..3")
+        if name not in self.friction_set_names:
+            raise ParameterError(
+                f"friction set {name!r} unknown; known: {', '.join(self.friction_set_names)}"
+            )
+        row = self._contact.model.friction_set_index(name)
+        if wheel == -1:
+            self._custom_rows[:] = row
+        else:
+            self._custom_rows[wheel] = row
+
+    def set_friction_parameter(self, name: str, index: int, value: float) -> None:
+        """Change one packed contact parameter of friction set ``name`` (tests, calibration).
+
+        index is a ``rig_core.contact.kernels.P_*`` constant.
+        """
+        if not 0 <= index < ck.N_PRM or not math.isfinite(value):
+            raise ParameterError(f"index = {index!r} must be in [0, {ck.N_PRM}), value finite")
+        self._contact.prm_tab[self._contact.model.friction_set_index(name), index] = value
+
+    # ------------------------------------------------------------------ initial state
+    def _static_penetration(self) -> float:
+        """Wheelset z [m] at which the contact carries the static wheelset load (bisection)."""
+        p = self._p
+        g = p.f("gravity")
+        total = (
+            p.f("bodies.car_body.mass")
+            + p.f("bodies.bolster.mass")
+            + 2 * p.f("bodies.side_frame.mass")
+            + 2 * p.f("bodies.wheelset.mass")
+        ) * g
+        target = total / 4.0
+        cm = self._contact.model
+        ws = np.zeros(ck.N_WS)
+        load = np.zeros(ck.N_LOAD)
+        cont = np.zeros((MAX_POINTS_PER_WHEEL, N_CONTACT_FIELDS))
+        prm = self._contact.prm_tab[self._contact.dry_row].copy()
+        prm[ck.P_DAMP_N] = 0.0
+        lo, hi = -1e-3, 0.0
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            ws[ck.WS_Z] = mid
+            ck.wheel_roller_coupling(
+                cm.geom, cm.y_min, cm.dy, 0, cm.n_points, ws, 0.0, prm, load, cont
+            )
+            if load[ck.L_FZ] > target:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+    def initial_state(self, speed: float | None = None) -> FloatArray:
+        """Static equilibrium state at roller surface speed ``speed`` [m/s], free rolling."""
+        v = (
+            (self._scenario.initial_speed if self._scenario is not None else 0.0)
+            if speed is None
+            else float(speed)
+        )
+        x = np.zeros(N_STATE)
+        for body in BODY_NAMES:
+            x[STATE_INDEX[f"{body}.z"]] = self._static_dz
+        x[SPIN0 : SPIN0 + 2] = v / self._r0
+        x[ROLLER0 : ROLLER0 + 4] = v / self._R
+        if self._p.f("drive.ki") > 0.0:
+            om = v / self._R
+            x[DRIVE0 : DRIVE0 + 4] = (
+                self._p.f("bodies.roller.bearing_damping") * om / self._p.f("drive.ki")
+            )
+        return x
+
+    def reset(self) -> FrameOutput:
+        """Return to the scenario's initial state; report it as sequence 0."""
+        self._x[:] = self.initial_state()
+        self._frame = 0
+        self._healthy = True
+        self._fault = ""
+        self._tacc[:] = 0
+        inputs = (
+            self._scenario.inputs_at(0.0)
+            if self._scenario is not None
+            else PlantInputs(roller_speed_setpoint=0.0)
+        )
+        self._fill_inputs(inputs, self._inp_buf[0], 0.0)
+        self._fill_rows(inputs, self._wrow_buf[0])
+        self._eval_output(self._inp_buf[0])
+        out = self._make_output(0)
+        self._last_out = out
+        return out
+
+    # ------------------------------------------------------------------ inputs
+    def validate_inputs(self, inputs: PlantInputs) -> None:
+        """Check inputs; raise ParameterError naming the field, value and allowed range."""
+        bt = np.asarray(inputs.brake_torque, dtype=float)
+        if bt.shape != (2,) or not np.all(np.isfinite(bt)) or np.any(bt < 0.0):
+            raise ParameterError(f"brake_torque = {bt!r} must be 2 finite values >= 0 N m")
+        v = inputs.roller_speed_setpoint
+        if not math.isfinite(v) or not -40.0 <= v <= 40.0:
+            raise ParameterError(f"roller_speed_setpoint = {v!r} outside [-40, 40] m/s")
+        fr = np.asarray(inputs.friction)
+        if fr.shape != (4,) or not np.all(np.isin(fr, [int(c) for c in FrictionCondition])):
+            raise ParameterError(f"friction = {fr!r} must be 4 FrictionCondition values")
+        if inputs.external_force is not None:
+            ef = np.asarray(inputs.external_force, dtype=float)
+            if ef.shape != (N_BODIES, 3) or not np.all(np.isfinite(ef)):
+                raise ParameterError(
+                    f"external_force must be finite with shape ({N_BODIES}, 3) (rows: "
+                    f"{', '.join(BODY_NAMES)}), got shape {ef.shape}"
+                )
+
+    def _fill_inputs(self, inputs: PlantInputs, row: FloatArray, t: float) -> None:
+        row[:] = 0.0
+        row[K.I_BRAKE : K.I_BRAKE + 2] = inputs.brake_torque
+        row[K.I_OMEGA_SET] = inputs.roller_speed_setpoint / self._R
+        if inputs.external_force is not None:
+            row[K.I_EXT : K.I_EXT + 3 * N_BODIES] = np.asarray(inputs.external_force).ravel()
+        row[K.I_ACT_IDX] = self._act_idx
+        if self._scenario is not None and self._scenario.actuator is not None:
+            a = self._scenario.actuator
+            row[K.I_ACT_K] = a.stiffness
+            row[K.I_ACT_C] = a.damping
+            row[K.I_ACT_SET] = self.initial_state()[int(self._act_idx)] + a.setpoint(t)
+
+    def _fill_rows(self, inputs: PlantInputs, rows: IntArray) -> None:
+        for k in range(4):
+            c = int(inputs.friction[k])
+            rows[k] = (
+                self._contact.dry_row
+                if c == FrictionCondition.DRY
+                else self._contact.wet_row
+                if c == FrictionCondition.WET
+                else self._custom_rows[k]
+            )
+
+    # ------------------------------------------------------------------ stepping
+    def _kernel_args(self) -> tuple[object, ...]:
+        cp = self._cp
+        w = self._w
+        cm = self._contact.model
+        s = self._s
+        return (
+            self._mp,
+            self._mass6,
+            self._pmap,
+            self._qbody,
+            self._qgen,
+            cp.bu_ab,
+            cp.bu_pa,
+            cp.bu_pb,
+            cp.bu_k,
+            cp.bu_c,
+            cp.bu_f0,
+            cp.bs_ab,
+            cp.bs_pa,
+            cp.bs_pb,
+            cp.bs_axis,
+            cp.bs_gap,
+            cp.bs_k,
+            cp.we_ab,
+            cp.we_pa,
+            cp.we_pb,
+            cp.we_prm,
+            cm.geom,
+            cm.y_min,
+            cm.dy,
+            self._contact.prm_tab,
+            self._wrow,
+            w["P6"],
+            w["V6"],
+            w["F6"],
+            w["ws"],
+            w["cload"],
+            w["ccont"],
+            w["troll"],
+            w["aux"],
+            w["ma"],
+            w["mb"],
+            self._tacc,
+            self._fidx,
+            self._jac,
+            self._lu,
+            self._piv,
+            s[0],
+            s[1],
+            s[2],
+            s[3],
+            s[4],
+            s[5],
+            s[6],
+            s[7],
+            s[8],
+            s[9],
+            s[10],
+            s[11],
+        )
+
+    def _run(self, inp_seq: FloatArray, wrow_seq: IntArray, rec: FloatArray) -> int:
+        """Run len(inp_seq) frames; returns frames done (stops at a fault)."""
+        n = inp_seq.shape[0]
+        s = self._s
+        sampled = any(
+            (self._frame + f) % self._timing_interval == 0
+            for f in range(min(n, self._timing_interval))
+        )
+        if sampled:
+            self._tacc[:] = 0
+        done, code = K.run_frames(
+            self._method,
+            self._x,
+            n,
+            self._frame,
+            self._jac_interval,
+            self._timing_interval,
+            self._n,
+            self._h,
+            self._nsub,
+            inp_seq,
+            wrow_seq,
+            rec,
+            self._summ,
+            self._qkind,
+            s[12],
+            s[13],
+            *self._kernel_args(),
+        )
+        self._frame += int(done)
+        if sampled and done > 0:
+            n_samples = sum(
+                1
+                for f in range(int(done))
+                if (self._frame - int(done) + f) % self._timing_interval == 0
+            )
+            if n_samples > 0:
+                self._phase_ns = {
+                    ph: int(self._tacc[i]) // n_samples for i, ph in enumerate(TIMING_PHASES)
+                }
+        if code != K.FAULT_NONE:
+            self._healthy = False
+            self._fault = (
+                f"{_FAULT_TEXT.get(int(code), 'fault')} at t = "
+                f"{(self._frame + 1) * self.frame_period:.3f} s (frame {self._frame + 1});"
+                " integration stopped"
+            )
+        return int(done)
+
+    def _eval_output(self, inp: FloatArray) -> None:
+        s = self._s
+        K.rhs(self._x, s[12], inp, *self._kernel_args()[:37], False)
+
+    def advance(self, n_frames: int, inputs: PlantInputs) -> FrameOutput:
+        """Advance n_frames output frames with ``inputs`` held; report the last frame.
+
+        After a fault it does not integrate further and returns the last good frame with
+        healthy False (it never raises for a fault; bad inputs raise ParameterError).
+        """
+        if isinstance(n_frames, bool) or not isinstance(n_frames, int | np.integer) or n_frames < 1:
+            raise ParameterError(f"n_frames = {n_frames!r} must be an integer >= 1")
+        self.validate_inputs(inputs)
+        if not self._healthy:
+            assert self._last_out is not None
+            return self._last_out
+        n = int(n_frames)
+        if self._inp_buf.shape[0] < n:
+            self._inp_buf = np.zeros((n, K.N_INP))
+            self._wrow_buf = np.zeros((n, 4), dtype=np.int64)
+        inp = self._inp_buf[:n]
+        rows = self._wrow_buf[:n]
+        self._fill_inputs(inputs, inp[0], self.sim_time)
+        self._fill_rows(inputs, rows[0])
+        if n > 1:
+            inp[1:] = inp[0]
+            rows[1:] = rows[0]
+            if (
+                self._act_idx >= 0
+                and self._scenario is not None
+                and self._scenario.actuator is not None
+            ):
+                a = self._scenario.actuator
+                base = self.initial_state()[int(self._act_idx)]
+                for f in range(1, n):
+                    inp[f, K.I_ACT_SET] = base + a.setpoint(self.sim_time + f * self.frame_period)
+        t0 = time.perf_counter_ns()
+        self._run(inp, rows, self._norec)
+        out = self._make_output(self._frame)
+        if self._frame % self._timing_interval == 0 or self._phase_ns["output"] == 0:
+            self._phase_ns["output"] = max(self._phase_ns["output"], 0)
+        _ = t0
+        self._last_out = out
+        return out
+
+    def run(self, inp_seq: FloatArray, wrow_seq: IntArray) -> tuple[FloatArray, bool, str]:
+        """Batch: run one frame per row of inputs; returns (records, healthy, fault text).
+
+        inp_seq: float64[n, kernels.N_INP] (see :meth:`scenario_inputs`); wrow_seq: int64[n, 4].
+        Records have the columns RECORD_COLUMNS; rows after a fault are NaN.
+        """
+        n = inp_seq.shape[0]
+        rec = np.full((n, len(RECORD_COLUMNS)), np.nan)
+        if self._healthy:
+            self._run(np.ascontiguousarray(inp_seq), np.ascontiguousarray(wrow_seq), rec)
+        return rec, self._healthy, self._fault
+
+    def scenario_inputs(
+        self, scenario: Scenario, first_frame: int, n: int
+    ) -> tuple[FloatArray, IntArray]:
+        """Per-frame kernel inputs of ``scenario`` for frames first_frame .. first_frame+n-1.
+
+        Inputs of a frame are the scenario's inputs at the frame's start time.
+        """
+        inp = np.zeros((n, K.N_INP))
+        rows = np.zeros((n, 4), dtype=np.int64)
+        t = (first_frame + np.arange(n)) * self.frame_period
+        for f in range(n):
+            u = scenario.inputs_at(float(t[f]))
+            self._fill_inputs(u, inp[f], float(t[f]))
+            self._fill_rows(u, rows[f])
+        return inp, rows
+
+    def _make_output(self, seq: int) -> FrameOutput:
+        x = self._x
+        aux = self._w["aux"]
+        cont = self._w["ccont"].reshape(N_CONTACT_SLOTS, N_CONTACT_FIELDS).copy()
+        om_r = x[ROLLER0 : ROLLER0 + 4].copy()
+        surf = om_r * self._R
+        om_w = x[SPIN0 : SPIN0 + 2].copy()
+        slip = np.zeros(2)
+        for w in range(2):
+            v = 0.5 * (surf[2 * w] + surf[2 * w + 1])
+            slip[w] = 1.0 - om_w[w] * self._r0 / v if abs(v) > 1e-9 else 0.0
+        return FrameOutput(
+            sequence=seq,
+            sim_time=seq * self.frame_period,
+            wheelset_speed=om_w,
+            roller_speed=om_r,
+            wheelset_torque=aux[K.A_BRAKE : K.A_BRAKE + 2].copy(),
+            roller_torque=aux[K.A_DRIVE : K.A_DRIVE + 4].copy(),
+            roller_surface_speed=surf,
+            wheelset_slip=slip,
+            wheelset_lateral=np.array(
+                [x[STATE_INDEX["wheelset_front.y"]], x[STATE_INDEX["wheelset_rear.y"]]]
+            ),
+            wheelset_yaw=np.array(
+                [x[STATE_INDEX["wheelset_front.yaw"]], x[STATE_INDEX["wheelset_rear.yaw"]]]
+            ),
+            contacts=cont,
+            phase_ns=dict(self._phase_ns),
+            healthy=self._healthy,
+            fault=self._fault,
+        )
+
+
+def dof_names() -> tuple[str, ...]:
+    """Position DOF names in state order."""
+    return tuple(f"{b}.{d}" for b in BODY_NAMES for d in BODY_DOFS[b])
+
+
+_ = (GENERALIZED, V0, Literal)
