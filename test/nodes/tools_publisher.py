@@ -60,7 +60,10 @@ def main() -> int:
     counts = dict.fromkeys(pubs, 0)
     deadline_wait = time.monotonic() + 30.0
     while opts.wait_subscribers and not stop.is_set() and time.monotonic() < deadline_wait:
-        if all(p.get_subscription_count() >= opts.wait_subscribers for p in pubs.values()):
+        if all(
+            pubs[t].get_subscription_count() >= opts.wait_subscribers
+            for t in contract.PLANT_STREAM_TOPICS
+        ):
             break
         time.sleep(0.05)
     time.sleep(0.3)  # let the matched readers finish their handshake
