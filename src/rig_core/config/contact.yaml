@@ -39,8 +39,8 @@ material:
   poisson_ratio: 0.28
 
 normal_contact:
-  # Normal contact damping [N s/m]: about 7 % of critical for a 12.5 kg half wheelset on the
-  # Hertz stiffness at 370 N (about 1.1e8 N/m); estimate, for numerical damping of the
+  # Normal contact damping [N s/m]: about 6 % of critical for a 12.5 kg half wheelset on the
+  # Hertz stiffness at 370 N (about 1.5e8 N/m); estimate, for numerical damping of the
   # wheel-roller vertical mode only.
   damping: 5000.0
 

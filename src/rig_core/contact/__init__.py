@@ -5,6 +5,7 @@ The hot kernel is :func:`rig_core.contact.kernels.wheel_roller_coupling`; the fa
 """
 
 from rig_core.contact.errors import ContactConfigError
+from rig_core.contact.geometry import equivalent_conicity, rolling_radius_difference
 from rig_core.contact.model import (
     ContactConfig,
     ContactModel,
@@ -24,6 +25,8 @@ __all__ = [
     "ContactResult",
     "FrictionSet",
     "WheelsetState",
+    "equivalent_conicity",
     "load_contact_config",
     "pack_params",
+    "rolling_radius_difference",
 ]
