@@ -1,0 +1,257 @@
+"""Replay node: plays a bag or a segmented recording back onto its topics with its timing.
+
+Messages are published raw (the recorded CDR bytes, no deserialisation) at
+``t_start + (t_bag - t_bag_first) / rate`` on the steady clock (absolute deadlines, so timing
+errors do not accumulate). A reader thread decompresses ahead into a bounded queue so chunk
+decompression does not delay publishing. Options: ``rate``, ``start_offset_s`` (skip the first
+seconds of the recording), ``topics`` (selection), ``remap`` (``from:=to``), ``publish_clock``
+(``rosgraph_msgs/Clock`` with the bag time, as ``ros2 bag play --clock`` does). Incomplete
+segments (left by a hard-killed recorder) are skipped with a warning.
+"""
+
+from __future__ import annotations
+
+import queue
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
+from rig_tools import contract, diagnostics
+from rig_tools.bag import BagError, BagMessage, read_recording, recording_info
+from rig_tools.params import (
+    EXIT_CONFIG,
+    ConfigError,
+    declare_bool,
+    declare_float,
+    declare_int,
+    declare_str,
+    declare_str_list,
+)
+from rig_tools.recorder import install_stop_handlers
+
+NODE_NAME = "replay"
+_END = object()
+
+
+def parse_remaps(entries: Sequence[str]) -> dict[str, str]:
+    """``["/a:=/b", ...]`` -> ``{"/a": "/b"}``; bad entries raise ConfigError."""
+    out: dict[str, str] = {}
+    for entry in entries:
+        src, sep, dst = entry.partition(":=")
+        if not sep or not src.startswith("/") or not dst.startswith("/"):
+            raise ConfigError(
+                f"parameter remap: {entry!r} is out of range: entries '/from:=/to'"
+            )
+        out[src] = dst
+    return out
+
+
+class Replay(Node):
+    """Publishes a recording's messages with their original spacing (scaled by ``rate``)."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        bag = declare_str(self, "bag", "", "bag folder or segmented recording folder to play")
+        self.rate = declare_float(
+            self, "rate", 1.0, "playback speed factor (2: twice as fast)", low=0.01, high=100.0
+        )
+        self.start_offset_s = declare_float(
+            self, "start_offset_s", 0.0, "skip this much of the recording's start [s]",
+            low=0.0, high=1e7,
+        )
+        self.topics = declare_str_list(self, "topics", [], "topics to play (empty: all)")
+        self.remaps = parse_remaps(
+            declare_str_list(self, "remap", [], "topic remappings, entries '/from:=/to'")
+        )
+        self.publish_clock = declare_bool(
+            self, "publish_clock", False, "publish /clock with the bag time"
+        )
+        self.clock_period_ns = int(
+            1e9 / declare_float(
+                self, "clock_frequency_hz", 1000.0, "highest /clock rate [Hz]",
+                low=1.0, high=100000.0,
+            )
+        )
+        self.wait_for_subscribers = declare_int(
+            self, "wait_for_subscribers", 0,
+            "before playing, wait until every played topic has this many subscribers",
+            low=0, high=1000,
+        )
+        self.wait_timeout_s = declare_float(
+            self, "wait_timeout_s", 30.0, "longest wait for subscribers [s]", low=0.0, high=3600.0
+        )
+        self.start_delay_s = declare_float(
+            self, "start_delay_s", 0.5, "pause before the first message (discovery) [s]",
+            low=0.0, high=3600.0,
+        )
+        if not bag:
+            raise ConfigError("parameter bag = '' is out of range: a bag or recording folder")
+        self.bag = Path(bag)
+        self.info = recording_info(self.bag)  # BagError for a missing or empty recording
+        for folder in self.info["incomplete_segments"]:  # type: ignore[attr-defined]
+            self.get_logger().warning(f"skipping incomplete segment {folder} (no metadata.yaml)")
+        recorded: dict[str, str] = self.info["topics"]  # type: ignore[assignment]
+        unknown = [t for t in self.topics if t not in recorded]
+        if unknown:
+            raise ConfigError(
+                f"parameter topics: {', '.join(unknown)} not in the recording "
+                f"(it has {', '.join(sorted(recorded))})"
+            )
+        played = self.topics or sorted(recorded)
+        self.publishers_by_topic: dict[str, Any] = {}
+        for topic in played:
+            cls = contract.message_class(recorded[topic])
+            out = self.remaps.get(topic, topic)
+            qos = contract.TOPIC_QOS.get(topic, contract.COMMAND_QOS)
+            self.publishers_by_topic[topic] = self.create_publisher(cls, out, qos)
+        self.clock_pub = (
+            self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
+            if self.publish_clock
+            else None
+        )
+        self.diag_pub = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, contract.COMMAND_QOS
+        )
+        self.published = 0
+        self.late_max_ns = 0
+        self.late_at = 0  # bag time since the first played message of the latest message [ns]
+
+    def _report(self, level: int, message: str) -> None:
+        self.diag_pub.publish(
+            diagnostics.array(
+                self.get_clock().now().to_msg(),
+                diagnostics.status(
+                    f"{NODE_NAME}: playback", level, message,
+                    {"bag": str(self.bag), "published": self.published, "rate": self.rate,
+                     "late_max_ms": self.late_max_ns / 1e6},
+                ),
+            )
+        )
+
+    def _wait_for_subscribers(self, stop: threading.Event) -> None:
+        if self.wait_for_subscribers <= 0:
+            return
+        deadline = time.monotonic() + self.wait_timeout_s
+        while not stop.is_set() and time.monotonic() < deadline:
+            if all(
+                p.get_subscription_count() >= self.wait_for_subscribers
+                for p in self.publishers_by_topic.values()
+            ):
+                return
+            time.sleep(0.05)
+        self.get_logger().warning("not every topic has its subscribers; playing anyway")
+
+    def play(self, stop: threading.Event) -> int:
+        """Play the recording once; returns the number of messages published."""
+        self._wait_for_subscribers(stop)
+        stop.wait(self.start_delay_s)
+        start_ns = int(self.info["start_ns"]) + int(self.start_offset_s * 1e9)  # type: ignore[call-overload]
+        items: queue.Queue[object] = queue.Queue(maxsize=20_000)
+        reader_error: list[BaseException] = []
+
+        def read() -> None:
+            try:
+                for msg in read_recording(
+                    self.bag, topics=list(self.publishers_by_topic), start_ns=start_ns
+                ):
+                    while not stop.is_set():
+                        try:
+                            items.put(msg, timeout=0.1)
+                            break
+                        except queue.Full:
+                            continue
+                    if stop.is_set():
+                        return
+            except BaseException as exc:
+                reader_error.append(exc)
+            finally:
+                items.put(_END)
+
+        reader = threading.Thread(target=read, name="bag_reader", daemon=True)
+        reader.start()
+        # read ahead before the clock starts, so the first chunks do not make playback late
+        prefill_deadline = time.monotonic() + 5.0
+        while (
+            reader.is_alive() and items.qsize() < 2000 and time.monotonic() < prefill_deadline
+        ):
+            time.sleep(0.005)
+        self._report(diagnostics.OK, "playing")
+        first_bag_ns: int | None = None
+        wall0 = 0
+        last_clock_ns: int | None = None
+        last_report = time.monotonic()
+        clock_msg = Clock()
+        while not stop.is_set():
+            item = items.get()
+            if item is _END:
+                break
+            assert isinstance(item, BagMessage)
+            if first_bag_ns is None:
+                first_bag_ns = item.timestamp_ns
+                wall0 = time.monotonic_ns()
+            target = wall0 + int((item.timestamp_ns - first_bag_ns) / self.rate)
+            delay = target - time.monotonic_ns()
+            if delay > 0:
+                if stop.wait(delay / 1e9):
+                    break
+            elif -delay > self.late_max_ns:
+                self.late_max_ns = -delay
+                self.late_at = item.timestamp_ns - first_bag_ns
+            if self.clock_pub is not None and (
+                last_clock_ns is None or item.timestamp_ns - last_clock_ns >= self.clock_period_ns
+            ):
+                contract.ns_to_stamp(item.timestamp_ns, clock_msg.clock)
+                self.clock_pub.publish(clock_msg)
+                last_clock_ns = item.timestamp_ns
+            self.publishers_by_topic[item.topic].publish(item.data)
+            self.published += 1
+            if time.monotonic() - last_report >= 1.0:
+                last_report = time.monotonic()
+                self._report(diagnostics.OK, "playing")
+        stop.set()
+        reader.join(timeout=5.0)
+        if reader_error:
+            raise BagError(f"reading {self.bag} failed: {reader_error[0]}")
+        self._report(diagnostics.OK, "finished")
+        return self.published
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    rclpy.init(args=list(args) if args is not None else None,
+               signal_handler_options=SignalHandlerOptions.NO)
+    stop = install_stop_handlers()
+    node: Replay | None = None
+    code = 0
+    try:
+        node = Replay()
+        count = node.play(stop)
+        node.get_logger().info(
+            f"published {count} messages from {node.bag} "
+            f"(rate {node.rate:g}; at most {node.late_max_ns / 1e6:.3g} ms behind schedule, "
+            f"{node.late_at / 1e9:.3f} s into the bag)"
+        )
+        time.sleep(0.5)  # reliable readers take the last samples before the publishers go
+    except ConfigError as exc:
+        print(f"[{NODE_NAME}] error: {exc}", file=sys.stderr)
+        code = EXIT_CONFIG
+    except BagError as exc:
+        print(f"[{NODE_NAME}] error: {exc}", file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
