@@ -24,7 +24,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # ENTRY POINTS
+            "brake_controller = rig_brake.brake_controller:main",
         ],
     },
 )

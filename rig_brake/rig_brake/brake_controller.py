@@ -1,0 +1,477 @@
+"""The brake controller node: PI slip control of both wheelsets over the rig topics.
+
+Subscribes only to what a real rig publishes too (docs/interfaces.md):
+    /rig/joint_states   control input (wheelset and roller angular speeds), stream QoS;
+    /rig/state          only the sequence number and the health flag, paired by header.stamp;
+    /rig/friction_condition  operator command, latched: picks the slip reference;
+    ~/enable (std_msgs/Bool)  operator command: start (true) or stop (false) braking.
+Publishes:
+    /rig/brake_command  one per joint state received, header.stamp = the state's stamp,
+                        state_sequence of the paired RigState (0 if none), the torques, the
+                        slip references and the callback's compute time;
+    /diagnostics        status "brake_controller: control" at diagnostics_period and on
+                        every change of level.
+
+The control law is rig_core.control (ROS-free); this node parses, calls it and publishes.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rig_tools.contract import (
+    BRAKE_COMMAND,
+    COMMAND_QOS,
+    DIAGNOSTICS,
+    FRICTION_CONDITION,
+    JOINT_NAMES,
+    JOINT_STATES,
+    LATCHED_QOS,
+    RIG_STATE,
+    ROLLER_JOINTS,
+    STREAM_QOS,
+    WHEELSET_JOINTS,
+    ns_to_stamp,
+    stamp_to_ns,
+)
+from rig_tools.params import (
+    EXIT_CONFIG,
+    ConfigError,
+    declare_bool,
+    declare_float,
+    declare_str,
+)
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from rig_core.control import (
+    FLAG_TRUSTED,
+    AntiWindup,
+    BrakeTrigger,
+    ControlConfigError,
+    FrictionReference,
+    LowSpeedAction,
+    SlipController,
+    SlipControllerConfig,
+)
+from rig_core.plant import FrictionCondition as Condition
+from rig_msgs.msg import BrakeCommand, FrictionCondition, RigState
+from rig_tools import diagnostics as diag
+
+NODE_NAME = "brake_controller"
+STATUS_NAME = f"{NODE_NAME}: control"
+#: Relative topic of the start/stop command: /brake_controller/enable by default.
+ENABLE_TOPIC = "~/enable"
+SAFE_OUTPUTS = ("release", "hold")
+# Levels as ints (diagnostic_msgs gives bytes constants; rig_tools.diagnostics.status takes ints).
+OK, WARN, ERROR = 0, 1, 2
+_STATE_CACHE = 256  # RigState stamps kept for pairing
+
+
+@dataclass
+class _Pending:
+    """A computed command waiting (briefly) for the RigState of its stamp."""
+
+    msg: BrakeCommand
+    stamp_ns: int
+    made_ns: int
+
+
+class BrakeControllerNode(Node):
+    """PI slip brake controller; parameters validated before anything is published."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        self._read_parameters()
+        self._controller = SlipController(self._config)
+        self._pub = self.create_publisher(BrakeCommand, BRAKE_COMMAND, COMMAND_QOS)
+        self._diag_pub = self.create_publisher(
+            diag.DiagnosticArray, DIAGNOSTICS, COMMAND_QOS
+        )
+        self.create_subscription(JointState, JOINT_STATES, self._on_joint_state, STREAM_QOS)
+        self.create_subscription(RigState, RIG_STATE, self._on_rig_state, STREAM_QOS)
+        self.create_subscription(
+            FrictionCondition, FRICTION_CONDITION, self._on_friction, LATCHED_QOS
+        )
+        self.create_subscription(Bool, ENABLE_TOPIC, self._on_enable, COMMAND_QOS)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._states: OrderedDict[int, tuple[int, bool]] = OrderedDict()
+        self._pending: _Pending | None = None
+        self._index: tuple[list[int], list[int]] | None = None
+        self._index_names: tuple[str, ...] = ()
+        self._last_stamp_ns: int | None = None
+        self._last_input_ns: int | None = None  # monotonic time of the last joint state
+        self._plant_healthy = True
+        self._input_state = "waiting"  # waiting | ok | invalid | stale | plant_fault
+        self._input_detail = f"waiting for {JOINT_STATES}"
+        self._level = WARN
+        self._counts = {"commands": 0, "invalid_inputs": 0, "stale_events": 0, "unpaired": 0}
+        self._compute_ns_max = 0
+        self._compute_ns_last = 0
+        self._last_ref = np.full(2, math.nan)
+        self._last_diag_ns = 0
+        self.create_timer(self._watchdog_period, self._on_watchdog)
+        self.get_logger().info(
+            f"ready: kp={self._config.kp:g} ki={self._config.ki:g} "
+            f"tau={self._config.lag_time_constant:g}s torque_max={self._config.torque_max:g}N m "
+            f"refs wet/dry={self._ref_values[0]:g}/{self._ref_values[1]:g} "
+            f"braking={self._trigger.braking} start_speed={self._trigger.start_speed:g}m/s "
+            f"safe_output={self._safe_output}"
+        )
+
+    # --- parameters ----------------------------------------------------------------------
+    def _read_parameters(self) -> None:
+        d = SlipControllerConfig()
+        f = declare_float
+        values: dict[str, Any] = {
+            "kp": f(self, "kp", d.kp, "proportional gain [N m per unit slip]",
+                    low=0.0, high=1e5),
+            "ki": f(self, "ki", d.ki, "integral gain [N m per unit slip per s]",
+                    low=0.0, high=1e6),
+            "lag_time_constant": f(self, "lag_time_constant", d.lag_time_constant,
+                                   "first-order lag on the torque command [s] (0: none)",
+                                   low=0.0, high=10.0),
+            "torque_min": f(self, "torque_min", d.torque_min,
+                            "lowest brake torque while braking [N m]", low=0.0, high=1e4),
+            "torque_max": f(self, "torque_max", d.torque_max,
+                            "highest brake torque [N m]", low=1e-6, high=1e4),
+            "torque_rate_limit": f(self, "torque_rate_limit", d.torque_rate_limit,
+                                   "largest torque change per second [N m/s]",
+                                   low=1e-6, high=1e9),
+            "min_speed": f(self, "min_speed", d.min_speed,
+                           "roller surface speed below which the slip estimate is not "
+                           "trusted [m/s]", low=1e-6, high=100.0),
+            "tracking_time_constant": f(self, "tracking_time_constant",
+                                        d.tracking_time_constant,
+                                        "back-calculation anti-windup time constant [s]",
+                                        low=1e-6, high=10.0),
+            "nominal_wheel_radius": f(self, "nominal_wheel_radius", d.nominal_wheel_radius,
+                                      "nominal rolling radius r0 of the slip estimate [m]",
+                                      low=1e-3, high=2.0),
+            "roller_radius": f(self, "roller_radius", d.roller_radius,
+                               "roller radius: v = roller angular speed * radius [m]",
+                               low=1e-3, high=5.0),
+        }
+        values["anti_windup"] = declare_str(
+            self, "anti_windup", d.anti_windup.name.lower(),
+            "anti-windup: conditional (clamping) or back_calculation",
+            choices=[m.name.lower() for m in AntiWindup if m is not AntiWindup.NONE],
+        )
+        values["low_speed_action"] = declare_str(
+            self, "low_speed_action", d.low_speed_action.name.lower(),
+            "below min_speed: release (torque to zero) or hold (keep the torque)",
+            choices=[m.name.lower() for m in LowSpeedAction],
+        )
+        refs = (
+            f(self, "slip_reference_wet", 0.2, "slip reference, wet condition [-] (paper: 0.2)",
+              low=1e-3, high=0.99),
+            f(self, "slip_reference_dry", 0.1, "slip reference, dry condition [-] (paper: 0.1)",
+              low=1e-3, high=0.99),
+            f(self, "slip_reference_custom", 0.1,
+              "slip reference, CUSTOM condition without an override [-]", low=1e-3, high=0.99),
+        )
+        initial = declare_str(self, "initial_friction_condition", "dry",
+                              "friction condition assumed until /rig/friction_condition "
+                              "says otherwise", choices=["dry", "wet"])
+        brake_on_start = declare_bool(self, "brake_on_start", False,
+                                      "brake from the first joint state on")
+        start_speed = f(self, "brake_start_speed", 0.0,
+                        "roller surface speed that starts braking [m/s] (0: only by command; "
+                        "paper: 5.56 km/h = 1.5444 m/s)", low=0.0, high=100.0)
+        start_tol = f(self, "brake_start_tolerance", 0.02,
+                      "half-width of the start speed band [m/s]", low=0.0, high=10.0)
+        self._safe_output = declare_str(self, "safe_output", "release",
+                                        "output on stale or invalid input: release or hold",
+                                        choices=list(SAFE_OUTPUTS))
+        self._input_timeout = f(self, "input_timeout", 0.1,
+                                "no joint state for this long -> stale, safe output [s]",
+                                low=1e-3, high=60.0)
+        self._period = f(self, "control_period", 0.001,
+                         "nominal frame period, used when the stamps give no step [s]",
+                         low=1e-5, high=1.0)
+        self._pairing_timeout = f(self, "state_pairing_timeout", 0.005,
+                                  "how long a command waits for its RigState [s]",
+                                  low=0.0, high=1.0)
+        self._diag_period = f(self, "diagnostics_period", 1.0,
+                              "period of the diagnostics status [s]", low=0.01, high=60.0)
+        self._watchdog_period = min(0.02, self._input_timeout / 2.0)
+        try:
+            self._config = SlipControllerConfig.from_mapping(values)
+            self._reference = FrictionReference(
+                wet=refs[0], dry=refs[1], custom=refs[2],
+                initial=Condition.WET if initial == "wet" else Condition.DRY,
+            )
+            self._trigger = BrakeTrigger(
+                start_speed=start_speed, tolerance=start_tol, braking=brake_on_start
+            )
+        except ControlConfigError as exc:
+            raise ConfigError(f"parameter {exc}") from exc
+        self._ref_values = refs
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Run-time changes: the slip references and braking on/off; the rest is fixed."""
+        refs = dict(zip(("slip_reference_wet", "slip_reference_dry", "slip_reference_custom"),
+                        self._ref_values, strict=True))
+        braking: bool | None = None
+        for p in params:
+            if p.name in refs:
+                refs[p.name] = float(p.value)
+            elif p.name == "brake_on_start":
+                braking = bool(p.value)
+            else:
+                return SetParametersResult(
+                    successful=False,
+                    reason=f"{p.name} cannot change at run time (only slip_reference_* and "
+                    "brake_on_start)",
+                )
+        try:
+            new_ref = FrictionReference(
+                wet=refs["slip_reference_wet"], dry=refs["slip_reference_dry"],
+                custom=refs["slip_reference_custom"],
+            )
+        except ControlConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        # Keep the current per-wheel conditions under the new values.
+        for wheel, cond in enumerate(self._reference.conditions):
+            new_ref.apply(wheel=wheel, condition=cond)
+        self._reference = new_ref
+        self._ref_values = (refs["slip_reference_wet"], refs["slip_reference_dry"],
+                            refs["slip_reference_custom"])
+        if braking is not None:
+            self._set_braking(braking, source="parameter brake_on_start")
+        return SetParametersResult(successful=True)
+
+    # --- inputs --------------------------------------------------------------------------
+    def _on_friction(self, msg: FrictionCondition) -> None:
+        try:
+            self._reference.apply(
+                wheel=int(msg.wheel), condition=int(msg.condition),
+                override=float(msg.slip_reference),
+            )
+        except ControlConfigError as exc:
+            self.get_logger().warning(f"ignored {FRICTION_CONDITION}: {exc}")
+            return
+        self.get_logger().info(
+            f"friction condition wheel {msg.wheel} -> {Condition(msg.condition).name}; "
+            f"slip references {self._reference.wheelset_references().tolist()}"
+        )
+
+    def _on_enable(self, msg: Bool) -> None:
+        self._set_braking(bool(msg.data), source=ENABLE_TOPIC)
+
+    def _set_braking(self, on: bool, *, source: str) -> None:
+        if on != self._trigger.braking:
+            self.get_logger().info(f"braking {'on' if on else 'off'} ({source})")
+        self._trigger.command(on)
+        if on:
+            self._trigger.rearm()
+
+    def _on_rig_state(self, msg: RigState) -> None:
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        self._states[stamp_ns] = (int(msg.sequence), bool(msg.healthy))
+        if len(self._states) > _STATE_CACHE:
+            self._states.popitem(last=False)
+        self._plant_healthy = bool(msg.healthy)
+        pending = self._pending
+        if pending is not None and pending.stamp_ns == stamp_ns:
+            pending.msg.state_sequence = int(msg.sequence)
+            self._publish(pending.msg)
+            self._pending = None
+
+    def _joint_index(self, names: list[str]) -> tuple[list[int], list[int]] | None:
+        key = tuple(names)
+        if key != self._index_names:
+            self._index_names = key
+            try:
+                self._index = (
+                    [names.index(j) for j in WHEELSET_JOINTS],
+                    [names.index(j) for j in ROLLER_JOINTS],
+                )
+            except ValueError:
+                self._index = None
+        return self._index
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        t0 = time.perf_counter_ns()
+        self._flush_pending()
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        self._last_input_ns = time.monotonic_ns()
+        index = self._joint_index(list(msg.name))
+        vel = msg.velocity
+        problem = ""
+        if index is None:
+            problem = f"joint state lacks joints {list(JOINT_NAMES)} (has {list(msg.name)})"
+        elif len(vel) != len(msg.name):
+            problem = f"joint state has {len(vel)} velocities for {len(msg.name)} joints"
+        else:
+            ws = np.array([vel[i] for i in index[0]])
+            rs = np.array([vel[i] for i in index[1]])
+            if not (np.all(np.isfinite(ws)) and np.all(np.isfinite(rs))):
+                problem = "joint state velocities not finite (NaN or infinite)"
+        cmd = BrakeCommand()
+        cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = msg.header.frame_id
+        if problem or not self._plant_healthy:
+            self._counts["invalid_inputs"] += 1
+            self._set_input_state("invalid" if problem else "plant_fault",
+                                  problem or f"{RIG_STATE} reports the plant unhealthy")
+            self._fill_safe(cmd)
+            self._last_stamp_ns = None
+        else:
+            dt = self._period
+            if self._last_stamp_ns is not None:
+                step = (stamp_ns - self._last_stamp_ns) * 1e-9
+                if 0.0 < step <= self._input_timeout:
+                    dt = step
+            self._last_stamp_ns = stamp_ns
+            v = float(np.mean(rs)) * self._config.roller_radius
+            braking = self._trigger.update(v)
+            refs = self._reference.wheelset_references()
+            torque = self._controller.step(
+                dt=dt, wheelset_speed=ws, roller_speed=rs, slip_reference=refs, braking=braking
+            )
+            cmd.enable = braking
+            cmd.command_type = BrakeCommand.TYPE_TORQUE if braking else BrakeCommand.TYPE_RELEASE
+            cmd.torque = [float(torque[0]), float(torque[1])]
+            cmd.slip_reference = [float(refs[0]), float(refs[1])] if braking else [math.nan] * 2
+            self._last_ref = refs
+            if self._input_state != "ok":
+                self._set_input_state("ok", "valid input")
+        state = self._states.get(stamp_ns)
+        if state is not None:
+            cmd.state_sequence = state[0]
+        elapsed = time.perf_counter_ns() - t0
+        cmd.compute_time_ns = min(elapsed, 2**32 - 1)
+        self._compute_ns_last = elapsed
+        self._compute_ns_max = max(self._compute_ns_max, elapsed)
+        if state is not None or self._pairing_timeout == 0.0:
+            self._publish(cmd)
+        else:
+            self._pending = _Pending(cmd, stamp_ns, time.monotonic_ns())
+
+    def _fill_safe(self, cmd: BrakeCommand) -> None:
+        """The configured safe output: release (zero torque, law reset) or hold."""
+        if self._safe_output == "release":
+            self._controller.reset()
+            cmd.enable = False
+            cmd.command_type = BrakeCommand.TYPE_RELEASE
+            cmd.torque = [0.0, 0.0]
+        else:
+            torque = self._controller.torque
+            cmd.enable = True
+            cmd.command_type = BrakeCommand.TYPE_HOLD
+            cmd.torque = [float(torque[0]), float(torque[1])]
+        cmd.slip_reference = [math.nan, math.nan]
+
+    def _publish(self, cmd: BrakeCommand) -> None:
+        self._pub.publish(cmd)
+        self._counts["commands"] += 1
+
+    def _flush_pending(self) -> None:
+        if self._pending is not None:
+            self._counts["unpaired"] += 1
+            self._publish(self._pending.msg)
+            self._pending = None
+
+    # --- watchdog and diagnostics --------------------------------------------------------
+    def _on_watchdog(self) -> None:
+        now = time.monotonic_ns()
+        if self._pending is not None and now - self._pending.made_ns > self._pairing_timeout * 1e9:
+            self._flush_pending()
+        if (
+            self._last_input_ns is not None
+            and now - self._last_input_ns > self._input_timeout * 1e9
+        ):
+            if self._input_state != "stale":
+                self._counts["stale_events"] += 1
+                self._set_input_state(
+                    "stale", f"no {JOINT_STATES} for more than {self._input_timeout:g} s"
+                )
+                self._last_stamp_ns = None
+            cmd = BrakeCommand()
+            ns_to_stamp(self.get_clock().now().nanoseconds, cmd.header.stamp)
+            self._fill_safe(cmd)
+            self._publish(cmd)
+        if now - self._last_diag_ns >= self._diag_period * 1e9:
+            self._publish_diagnostics()
+
+    def _set_input_state(self, state: str, detail: str) -> None:
+        self._input_state = state
+        self._input_detail = detail
+        level = {"ok": OK, "waiting": WARN, "stale": WARN}.get(state, ERROR)
+        if state != "ok":
+            self.get_logger().warning(f"{state}: {detail}; safe output {self._safe_output}")
+        else:
+            self.get_logger().info("input valid again")
+        if level != self._level:
+            self._level = level
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        self._last_diag_ns = time.monotonic_ns()
+        c = self._controller
+        slip = c.slip_estimate
+        trusted = [bool(fl & FLAG_TRUSTED) for fl in c.flags]
+        message = self._input_detail
+        if self._input_state == "ok" and self._trigger.braking and not all(trusted):
+            message = "braking; speed below min_speed, slip estimate not trusted"
+        elif self._input_state == "ok":
+            message = "braking" if self._trigger.braking else "idle (not braking)"
+        values: dict[str, object] = {
+            "input": self._input_state,
+            "braking": self._trigger.braking,
+            "safe_output": self._safe_output,
+            "torque_front": float(c.torque[0]),
+            "torque_rear": float(c.torque[1]),
+            "slip_estimate_front": float(slip[0]),
+            "slip_estimate_rear": float(slip[1]),
+            "slip_reference_front": float(self._last_ref[0]),
+            "slip_reference_rear": float(self._last_ref[1]),
+            "compute_time_last_ns": self._compute_ns_last,
+            "compute_time_max_ns": self._compute_ns_max,
+            **self._counts,
+        }
+        status: DiagnosticStatus = diag.status(STATUS_NAME, self._level, message, values)
+        self._diag_pub.publish(diag.array(self.get_clock().now().to_msg(), status))
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run rig_brake brake_controller [--ros-args --params-file FILE]``."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    node: BrakeControllerNode | None = None
+    code = 0
+    try:
+        try:
+            node = BrakeControllerNode()
+        except ConfigError as exc:
+            rclpy.logging.get_logger(NODE_NAME).error(str(exc))
+            return EXIT_CONFIG
+        # Not rclpy.experimental.EventsExecutor: in this rclpy (7.1.6 wheels) it spins a core
+        # at ~65 % while idle and ignores SIGINT and SIGTERM (checked on this machine).
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
