@@ -58,6 +58,7 @@ class SimConfig:
     exit_when_done: bool
     diagnostics_rate: float
     max_backlog_frames: int
+    statistics_warmup: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,6 +141,13 @@ _SPECS: tuple[_Spec, ...] = (
         "realtime: frames of backlog caught up before the schedule is re-anchored",
         1,
         100000,
+    ),
+    _Spec(
+        "statistics_warmup",
+        0.0,
+        "simulated time [s] before late frames and loop latency are counted (start-up)",
+        0.0,
+        1.0e6,
     ),
 )
 
@@ -232,6 +240,7 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
         exit_when_done=bool(values["exit_when_done"]),
         diagnostics_rate=float(values["diagnostics_rate"]),
         max_backlog_frames=int(values["max_backlog_frames"]),
+        statistics_warmup=float(values["statistics_warmup"]),
     )
 
 

@@ -109,13 +109,14 @@ class RigSimNode(Node):
             self.model, self.scenario = self._model_factory(cfg)
         else:
             from rig_core.model import RigModel, list_scenarios, load_parameters, load_scenario
+            from rig_core.model.errors import ModelError
 
             cfg = declare_config(self, scenarios=tuple(list_scenarios()))
             try:
                 params = load_parameters(cfg.model_parameters or None)
                 self.scenario = load_scenario(cfg.scenario)
                 self.model = RigModel(params=params, variant=cfg.variant, scenario=self.scenario)
-            except (ValueError, OSError, KeyError) as exc:
+            except (ModelError, ValueError, OSError, KeyError) as exc:
                 raise ConfigError(f"could not build the model: {exc}") from exc
         if not math.isclose(self.model.frame_period, cfg.frame_period, rel_tol=1e-9):
             raise ConfigError(
@@ -131,6 +132,7 @@ class RigSimNode(Node):
         self._default_sets = _default_friction_sets(self.model)
 
         self.arbiter = BrakeArbiter(timeout=cfg.command_timeout, safe_state=cfg.safe_state)
+        self.pacer = DeadlinePacer(period_ns=self.period_ns, max_backlog=cfg.max_backlog_frames)
         self.mailbox = CommandMailbox(capacity=256)
         self._friction_requests: deque[tuple[int, int, str]] = deque()
         self._force_requests: deque[tuple[int, np.ndarray, float]] = deque()
@@ -138,11 +140,15 @@ class RigSimNode(Node):
         self._op_force = np.zeros((n_bodies, 3))
         self._op_force_end = np.full(n_bodies, -math.inf)
         self._friction_override = np.full(N_ROLLERS, -1, dtype=np.int64)
+        self._has_override = False
+        self._set_name_cache: dict[tuple[int, ...], str] = {}
         self._custom_set = [""] * N_ROLLERS
         self._friction_now = np.zeros(N_ROLLERS, dtype=np.int64)
 
         # Loop statistics (written by the loop thread, read by the diagnostics timer).
         self.frames = 0
+        self.stat_frames = 0  # frames counted in the statistics (after the warm-up)
+        self._latency_on = cfg.statistics_warmup <= 0.0
         self.late_frames = 0
         self.overruns = 0
         self.lockstep_timeouts = 0
@@ -231,7 +237,7 @@ class RigSimNode(Node):
         if seq == 0 and stamp_ns > 0:
             seq = round(stamp_ns / self.period_ns)  # stamps are k * period in this simulator
         i = seq % _PUBLISH_RING
-        if seq > 0 and self._publish_seq[i] == seq:
+        if self._latency_on and seq > 0 and self._publish_seq[i] == seq:
             latency = now - int(self._publish_ns[i])
             self.latency_total.add(latency)
             self.latency_window.add(latency)
@@ -340,12 +346,20 @@ class RigSimNode(Node):
                 "commands_rejected": self.arbiter.rejected_total,
                 **{f"rejected_{r.value}": self.arbiter.rejected[r] for r in RejectReason},
                 "last_reject": self.arbiter.last_reject_detail,
+                # Plant time [ns] at which the last valid command was taken (-1: none).
+                "last_command_time_ns": round(self.arbiter.last_valid_time * _NS)
+                if math.isfinite(self.arbiter.last_valid_time)
+                and self.arbiter.last_valid_time > -1.0
+                else -1,
                 "stale_events": self.arbiter.stale_events,
                 "recoveries": self.arbiter.recoveries,
                 "commands_dropped": self.mailbox.dropped,
                 "lockstep_timeouts": self.lockstep_timeouts,
                 "late_frames": self.late_frames,
-                "late_frame_pct": 100.0 * self.late_frames / frames if frames else 0.0,
+                "statistics_frames": self.stat_frames,
+                "late_frame_pct": 100.0 * self.late_frames / self.stat_frames
+                if self.stat_frames
+                else 0.0,
                 "overruns": self.overruns,
                 "max_lateness_ms": self.max_lateness_ns * 1e-6,
                 "resyncs": self.pacer.resyncs if cfg.mode is Mode.REALTIME else 0,
@@ -388,6 +402,8 @@ class RigSimNode(Node):
         while self._friction_requests:
             wheel, condition, name = self._friction_requests.popleft()
             wheels = range(N_ROLLERS) if wheel < 0 else (wheel,)
+            self._has_override = True
+            self._set_name_cache.clear()
             for w in wheels:
                 self._friction_override[w] = condition
                 if condition == PlantFriction.CUSTOM:
@@ -446,7 +462,6 @@ class RigSimNode(Node):
         late_ns = round(LATE_FRACTION * period_ns)
         realtime = cfg.mode is Mode.REALTIME
         lockstep = cfg.mode is Mode.LOCKSTEP
-        self.pacer = DeadlinePacer(period_ns=period_ns, max_backlog=cfg.max_backlog_frames)
         stop = self._stop
         out: FrameOutput = self._out0
         t_prev = float(out.sim_time)
@@ -461,6 +476,9 @@ class RigSimNode(Node):
         t_wall0 = time.monotonic_ns()
         self.pacer.start(at_ns=t_wall0)
         duration = cfg.duration
+        warmup = cfg.statistics_warmup
+        set_names: dict[tuple[int, ...], str] = {}  # friction per wheel -> RigState.friction_set
+        self._set_name_cache = set_names
         while not stop.is_set():
             if realtime:
                 slot = self.pacer.next_slot()
@@ -485,10 +503,15 @@ class RigSimNode(Node):
                 self._apply_requests(t_prev)
             inputs = self.scenario.inputs_at(t_prev)
             inputs.brake_torque = torque.copy()
-            override = self._friction_override
-            friction = np.where(override >= 0, override, np.asarray(inputs.friction))
-            inputs.friction = friction.astype(np.int64)
-            self._friction_now[:] = friction
+            if self._has_override:
+                override = self._friction_override
+                inputs.friction = np.where(override >= 0, override, inputs.friction)
+            friction = inputs.friction
+            key = tuple(friction.tolist())
+            set_name = set_names.get(key)
+            if set_name is None:
+                self._friction_now[:] = friction
+                set_name = set_names[key] = self._friction_set_name()
             active = self._op_force_end > t_prev
             if active.any():
                 extra = self._op_force * active[:, None]
@@ -510,7 +533,7 @@ class RigSimNode(Node):
                 stamp_ns=stamp_ns,
                 dt=dt,
                 friction=friction,
-                friction_set=self._friction_set_name(),
+                friction_set=set_name,
             )
             self.pub_joint.publish(msgs.joint_states)
             self.pub_state.publish(msgs.state)
@@ -543,12 +566,15 @@ class RigSimNode(Node):
             timing.total_ns = total
             self.pub_timing.publish(timing)
             self.frames += 1
-            if realtime and lateness > late_ns:
-                self.late_frames += 1
-            if realtime and lateness > self.max_lateness_ns:
-                self.max_lateness_ns = lateness
-            if timing.overrun:
-                self.overruns += 1
+            if t_prev >= warmup:
+                self.stat_frames += 1
+                if realtime and lateness > late_ns:
+                    self.late_frames += 1
+                if realtime and lateness > self.max_lateness_ns:
+                    self.max_lateness_ns = lateness
+                if timing.overrun:
+                    self.overruns += 1
+                self._latency_on = True
             t_prev = float(out.sim_time)
             self.sim_time = t_prev
             self.loop_wall_s = (now - t_wall0) * 1e-9
@@ -582,22 +608,14 @@ class RigSimNode(Node):
 
 
 def _default_friction_sets(model: Any) -> dict[int, str]:
-    """Names of the sets the model maps DRY and WET to (best effort, for RigState)."""
+    """Names of the sets the model maps DRY and WET to (its contact.dry_set / contact.wet_set)."""
     names: dict[int, str] = {}
-    for cond, attr in ((PlantFriction.DRY, "dry"), (PlantFriction.WET, "wet")):
-        for candidate in (f"{attr}_friction_set", f"default_{attr}_set", f"{attr}_set"):
-            value = getattr(model, candidate, None)
-            if isinstance(value, str):
-                names[int(cond)] = value
-                break
-    mapping = getattr(model, "default_friction_sets", None)
-    if isinstance(mapping, dict):
-        for key, value in mapping.items():
-            try:
-                cond = PlantFriction[key.upper()] if isinstance(key, str) else PlantFriction(key)
-            except (KeyError, ValueError):
-                continue
-            names[int(cond)] = str(value)
+    params = getattr(model, "parameters", None)
+    for cond, key in ((PlantFriction.DRY, "contact.dry_set"), (PlantFriction.WET, "contact.wet_set")):
+        try:
+            names[int(cond)] = str(params.s(key))  # type: ignore[union-attr]
+        except (AttributeError, KeyError, TypeError, ValueError):
+            names[int(cond)] = cond.name.lower()
     return names
 
 

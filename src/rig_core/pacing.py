@@ -269,6 +269,11 @@ class BrakeArbiter:
         self.last_reject_detail = ""
 
     @property
+    def last_valid_time(self) -> float:
+        """Plant time [s] at which the last valid command was taken (-inf: none yet)."""
+        return self._last_valid_time
+
+    @property
     def rejected_total(self) -> int:
         return sum(self.rejected.values())
 

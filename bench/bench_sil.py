@@ -1,0 +1,274 @@
+"""SIL benchmark: the simulator in realtime mode at 1 kHz with the brake controller closing the
+loop in another process (plus the timing monitor and the recorder when they are installed),
+then a lockstep run for the real-time factor.
+
+Figures (one JSON object on the last line of stdout):
+    late_frame_pct        frames published more than 10 % of the period after their deadline,
+                          in % of the frames of the measured window (counted by rig_sim);
+    loop_latency_p50_ms / loop_latency_p99_ms
+                          state-to-command latency: rig_sim's publish of frame k to its receipt
+                          of the command answering k (matched by stamp/sequence), in rig_sim;
+    cpu_pct               CPU of each process over the window, from /proc/<pid>/stat
+                          utime + stime deltas, in % of one core (the machine has 200 %);
+    suite_cpu_pct         their sum;
+    lockstep_rtf          simulated time / wall time of a lockstep run with the same controller.
+
+Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--warmup 3]
+Runs in its own ROS domain with localhost-only discovery.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "test"))
+
+COMMAND_SOURCE = ROOT / "test" / "nodes" / "sim_command_source.py"
+SIM_STATUS = "rig_sim: plant"
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_ticks(pid: int) -> int:
+    """utime + stime of a process [clock ticks] (all its threads)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])  # fields 14 and 15 of proc(5)
+
+
+def installed(package: str, executable: str) -> bool:
+    from rig_tools.launcher import LaunchError, executable_path
+
+    try:
+        executable_path(package, executable)
+    except LaunchError:
+        return False
+    return True
+
+
+class DiagnosticsProbe:
+    """Keeps the latest status of each name seen on /diagnostics (1 Hz: cheap)."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        from rig_tools import contract
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("bench_sil_probe", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.latest: dict[str, dict[str, str]] = {}
+        self.received: dict[str, int] = {}
+        self.node.create_subscription(
+            DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, contract.COMMAND_QOS
+        )
+
+    def _on_diag(self, msg: Any) -> None:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            values["_message"] = status.message
+            self.latest[status.name] = values
+            self.received[status.name] = self.received.get(status.name, 0) + 1
+
+    def spin_until(self, predicate: Any, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return bool(predicate())
+
+    def sim(self) -> dict[str, str]:
+        return self.latest.get(SIM_STATUS, {})
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def start_controller(procs: Any, *, mode: str) -> tuple[Any, str]:
+    if installed("rig_brake", "brake_controller"):
+        return procs.start_node("rig_brake", "brake_controller"), "rig_brake brake_controller"
+    proc = procs.start(
+        [sys.executable, str(COMMAND_SOURCE), "--torque", "5", "5", "--slip-gain", "100"],
+        name="sim_command_source",
+    )
+    return proc, "test/nodes/sim_command_source.py (stand-in: rig_brake not installed)"
+
+
+def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path) -> dict[str, Any]:
+    from rig_tools.launcher import ProcessSet
+
+    probe = DiagnosticsProbe(int(env["ROS_DOMAIN_ID"]))
+    procs = ProcessSet(run_dir / "realtime", env)
+    started: dict[str, Any] = {}
+    notes: list[str] = []
+    try:
+        if installed("rig_tools", "recorder"):
+            started["recorder"] = procs.start_node(
+                "rig_tools", "recorder", parameters={"output": str(run_dir / "bag")}
+            )
+        else:
+            notes.append("recorder not installed")
+        if installed("rig_tools", "timing_monitor"):
+            started["timing_monitor"] = procs.start_node("rig_tools", "timing_monitor")
+        else:
+            notes.append("timing_monitor not installed")
+        started["brake_controller"], controller = start_controller(procs, mode="realtime")
+        started["rig_sim"] = procs.start_node(
+            "rig_sim",
+            "rig_sim_node",
+            parameters={
+                "mode": "realtime",
+                "scenario": args.scenario,
+                "statistics_warmup": float(args.warmup),
+            },
+        )
+        ok = probe.spin_until(
+            lambda: float(probe.sim().get("sim_time", "0")) >= args.warmup, timeout=60.0
+        )
+        if not ok:
+            raise RuntimeError(
+                "rig_sim did not reach the warm-up time; log:\n" + started["rig_sim"].output()[-3000:]
+            )
+        t0 = time.monotonic()
+        ticks0 = {name: cpu_ticks(p.pid) for name, p in started.items()}
+        probe.spin_until(lambda: False, timeout=args.duration)
+        t1 = time.monotonic()
+        ticks1 = {name: cpu_ticks(p.pid) for name, p in started.items()}
+        # The next periodic status covers the whole window.
+        n = probe.received.get(SIM_STATUS, 0)
+        probe.spin_until(lambda: probe.received.get(SIM_STATUS, 0) > n, timeout=5.0)
+        sim = dict(probe.sim())
+        others = {k: v for k, v in probe.latest.items() if k != SIM_STATUS}
+        codes = procs.stop_all()
+    finally:
+        procs.stop_all()
+        probe.close()
+    wall = t1 - t0
+    cpu = {
+        name: round(100.0 * (ticks1[name] - ticks0[name]) / CLK_TCK / wall, 1)
+        for name in started
+    }
+    return {
+        "controller": controller,
+        "notes": notes,
+        "window_s": round(wall, 2),
+        "sim": sim,
+        "cpu": cpu,
+        "exit_codes": codes,
+        "other_status": {k: v.get("_message", "") for k, v in others.items()},
+    }
+
+
+def lockstep_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path) -> dict[str, Any]:
+    from rig_tools.launcher import ProcessSet
+
+    probe = DiagnosticsProbe(int(env["ROS_DOMAIN_ID"]))
+    procs = ProcessSet(run_dir / "lockstep", env)
+    try:
+        _, controller = start_controller(procs, mode="lockstep")
+        sim_proc = procs.start_node(
+            "rig_sim",
+            "rig_sim_node",
+            parameters={
+                "mode": "lockstep",
+                "scenario": args.scenario,
+                "duration": float(args.lockstep_duration),
+                "exit_when_done": True,
+            },
+        )
+        ok = probe.spin_until(
+            lambda: probe.sim().get("finished") == "True",
+            timeout=60.0 + 20.0 * args.lockstep_duration,
+        )
+        sim = dict(probe.sim())
+        sim_code = sim_proc.wait(10.0)
+        procs.stop_all()
+    finally:
+        procs.stop_all()
+        probe.close()
+    if not ok:
+        raise RuntimeError("lockstep run did not finish; log:\n" + sim_proc.output()[-3000:])
+    return {"controller": controller, "sim": sim, "sim_exit_code": sim_code}
+
+
+def _f(values: dict[str, str], key: str) -> float:
+    try:
+        return float(values[key])
+    except (KeyError, ValueError):
+        return float("nan")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0, help="measured window [s]")
+    parser.add_argument("--warmup", type=float, default=3.0, help="start-up not counted [s]")
+    parser.add_argument("--lockstep-duration", type=float, default=10.0, help="simulated [s]")
+    parser.add_argument("--scenario", default="braking")
+    args = parser.parse_args(argv)
+
+    from rig_testing.domain import lease_domain_id
+
+    lease = lease_domain_id()
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(lease.domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    try:
+        with tempfile.TemporaryDirectory(prefix="bench_sil_") as tmp:
+            run_dir = Path(tmp)
+            rt = realtime_phase(args, env, run_dir)
+            print(f"realtime phase: {json.dumps(rt, default=str)}", flush=True)
+            ls = lockstep_phase(args, env, run_dir)
+            print(f"lockstep phase: {json.dumps(ls, default=str)}", flush=True)
+    finally:
+        lease.release()
+    sim = rt["sim"]
+    result = {
+        "benchmark": "bench_sil",
+        "scenario": args.scenario,
+        "mode": "realtime",
+        "frame_rate_hz": 1000,
+        "window_s": rt["window_s"],
+        "controller": rt["controller"],
+        "nodes": sorted(rt["cpu"]),
+        "notes": rt["notes"],
+        "frames": int(_f(sim, "statistics_frames")),
+        "late_frame_pct": round(_f(sim, "late_frame_pct"), 4),
+        "max_lateness_ms": round(_f(sim, "max_lateness_ms"), 3),
+        "resyncs": int(_f(sim, "resyncs")),
+        "loop_latency_p50_ms": round(_f(sim, "loop_latency_total_p50_ms"), 3),
+        "loop_latency_p99_ms": round(_f(sim, "loop_latency_total_p99_ms"), 3),
+        "loop_latency_samples": int(_f(sim, "loop_latency_count")),
+        "stale_events": int(_f(sim, "stale_events")),
+        "cpu_pct": rt["cpu"],
+        "suite_cpu_pct": round(sum(rt["cpu"].values()), 1),
+        "lockstep_sim_s": args.lockstep_duration,
+        "lockstep_wall_s": round(_f(ls["sim"], "loop_wall_s"), 3),
+        "lockstep_rtf": round(_f(ls["sim"], "real_time_factor"), 3),
+        "lockstep_timeouts": int(_f(ls["sim"], "lockstep_timeouts")),
+        "exit_codes": rt["exit_codes"],
+    }
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
