@@ -104,7 +104,7 @@ integration:
   step_size: {value: 0.00025, unit: s, source: "[P] Sec. 5.2.1 fixed step 0.25 ms"}
   steps_per_frame: {value: 4, unit: "-", source: "[P] output every 1 ms"}
   jacobian_interval: {value: 4, unit: frames, source: "creep Jacobian of the linearly implicit stages refreshed every N frames"}
-  timing_sample_interval: {value: 64, unit: frames, source: "per-phase timing measured every N-th frame"}
+  timing_sample_interval: {value: 61, unit: frames, source: "per-phase timing measured every N-th frame (prime, so samples cycle through the Jacobian refresh frames)"}
 
 faults:
   max_penetration: {value: 0.002, unit: m, source: "[CAL] runaway penetration guard (static is tens of micrometres)"}

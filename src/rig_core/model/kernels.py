@@ -451,6 +451,8 @@ def _wheelset_block_acc(
         acc[j] = 0.0
     acc[0] = V6[b, 2]
     acc[1] = V6[b, 3]
+    if mp[M_CONTACT_ON] < 0.5:
+        return
     for s in range(2):
         k = 2 * w + s
         tr = ck.wheel_roller_coupling(
@@ -1153,6 +1155,9 @@ def run_frames(  # type: ignore[no-untyped-def]
     """
     n_state = x.shape[0]
     record = rec.shape[0] >= n_frames
+    code = check_fault(x, mp, qkind, fidx)
+    if code != FAULT_NONE:
+        return 0, code
     for f in range(n_frames):
         frame = frame0 + f
         for k in range(4):

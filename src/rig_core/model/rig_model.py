@@ -164,7 +164,7 @@ class RigModel:
         mp[K.M_MAXROT] = p.f("faults.max_rotation")
         mp[K.M_CONTACT_ON] = 1.0 if contact_enabled else 0.0
         mp[K.M_N_POINTS] = float(cm.n_points)
-        mp[K.M_RHO_TARGET] = 2.0
+        mp[K.M_RHO_TARGET] = 2.5  # RK4 real-axis stability limit is 2.785
         mp[K.M_DRIVE_ON] = 1.0 if drive_enabled else 0.0
         self._mp = mp
         self._mass6 = mass_matrix(p)
