@@ -143,9 +143,8 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
             lambda: float(probe.sim().get("sim_time", "0")) >= args.warmup, timeout=60.0
         )
         if not ok:
-            raise RuntimeError(
-                "rig_sim did not reach the warm-up time; log:\n" + started["rig_sim"].output()[-3000:]
-            )
+            log = started["rig_sim"].output()[-3000:]
+            raise RuntimeError(f"rig_sim did not reach the warm-up time; log:\n{log}")
         t0 = time.monotonic()
         ticks0 = {name: cpu_ticks(p.pid) for name, p in started.items()}
         probe.spin_until(lambda: False, timeout=args.duration)

@@ -82,7 +82,8 @@ def test_realtime_streams_physics_bad_commands_and_watchdog(processes: Any, ros:
         stamps = np.array([stamp_ns(m) for m in received.messages])
         assert np.all(np.diff(stamps) == PERIOD_NS), "stamps must advance by exactly 1 ms"
     assert all(stamp_ns(s) == s.sequence * PERIOD_NS for s in states)
-    assert all(t.sequence * PERIOD_NS == stamp_ns(t) and t.steps == 4 for t in probe.timing.messages)
+    assert all(stamp_ns(t) == t.sequence * PERIOD_NS for t in probe.timing.messages)
+    assert all(t.steps == 4 for t in probe.timing.messages)
     contact_seqs = [c.sequence for c in probe.contacts.messages]
     assert contact_seqs and all(q % 10 == 0 for q in contact_seqs)
     assert np.all(np.diff(contact_seqs) == 10)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal, cast
 
 from rcl_interfaces.msg import (  # type: ignore[import-untyped]
     FloatingPointRange,
@@ -40,7 +40,7 @@ class Mode(enum.Enum):
 class SimConfig:
     """Validated parameters of the node (units in the field names' descriptions)."""
 
-    variant: str
+    variant: Literal["realtime", "full"]
     scenario: str
     model_parameters: str
     mode: Mode
@@ -222,7 +222,7 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
             + ", ".join(repr(s) for s in scenarios)
         )
     return SimConfig(
-        variant=str(values["variant"]),
+        variant=cast(Literal["realtime", "full"], values["variant"]),
         scenario=str(values["scenario"]),
         model_parameters=str(values["model_parameters"]),
         mode=Mode(values["mode"]),

@@ -611,7 +611,8 @@ def _default_friction_sets(model: Any) -> dict[int, str]:
     """Names of the sets the model maps DRY and WET to (its contact.dry_set / contact.wet_set)."""
     names: dict[int, str] = {}
     params = getattr(model, "parameters", None)
-    for cond, key in ((PlantFriction.DRY, "contact.dry_set"), (PlantFriction.WET, "contact.wet_set")):
+    keys = ((PlantFriction.DRY, "contact.dry_set"), (PlantFriction.WET, "contact.wet_set"))
+    for cond, key in keys:
         try:
             names[int(cond)] = str(params.s(key))  # type: ignore[union-attr]
         except (AttributeError, KeyError, TypeError, ValueError):
