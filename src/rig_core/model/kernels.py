@@ -594,31 +594,43 @@ def solve_blocks(vec, fidx, lu, piv, tmp):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, error_model="numpy")
 def spectral_radius(jac, vec, tmp):  # type: ignore[no-untyped-def]
-    """Largest |eigenvalue| estimate over the blocks (power iteration, 30 sweeps)."""
+    """Spectral radius estimate over the blocks: Gelfand's formula rho = lim ||J^m v||^(1/m).
+
+    The geometric mean of the growth over m = 60 normalised sweeps converges for complex pairs
+    and non-normal blocks too (it over-estimates by at most C^(1/m) for a transient constant C,
+    which only adds substeps).
+    """
     n = N_FAST
+    m = 60
     rho = 0.0
     for w in range(jac.shape[0]):
         for j in range(n):
             vec[j] = 1.0 + 0.1 * j
-        est = 0.0
-        for _ in range(30):
+        nrm = 0.0
+        for r in range(n):
+            nrm += vec[r] * vec[r]
+        nrm = math.sqrt(nrm)
+        for r in range(n):
+            vec[r] /= nrm
+        logsum = 0.0
+        for _ in range(m):
             nrm = 0.0
             for r in range(n):
-                s = 0.0
+                acc = 0.0
                 for c in range(n):
-                    s += jac[w, r, c] * vec[c]
-                tmp[r] = s
-                nrm += s * s
+                    acc += jac[w, r, c] * vec[c]
+                tmp[r] = acc
+                nrm += acc * acc
             nrm = math.sqrt(nrm)
             if nrm == 0.0:
+                logsum = -1.0e300
                 break
-            vn = 0.0
-            for r in range(n):
-                vn += vec[r] * vec[r]
-            est = nrm / math.sqrt(vn)
+            logsum += math.log(nrm)
             for r in range(n):
                 vec[r] = tmp[r] / nrm
-        rho = max(rho, est)
+        est = math.exp(logsum / m) if logsum > -1.0e299 else 0.0
+        if est > rho:
+            rho = est
     return rho
 
 
