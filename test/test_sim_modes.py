@@ -57,8 +57,8 @@ def test_fast_mode_publishes_clock_faster_than_real_time_then_a_fault_stops_it(
     assert future.result().success, future.result().message
     assert ros.spin_until(lambda: probe.last_level() == 2, 10.0), probe.last_values()
     assert "integration stopped" in probe.status.messages[-1].message
-    ros.spin_for(0.3)
-    assert probe.state.messages[-1].healthy is False
+    # The probe may lag behind a fast run: wait for the frame that carries the fault.
+    assert ros.spin_until(lambda: probe.state.messages[-1].healthy is False, 20.0)
     n = len(probe.state)
     ros.spin_for(0.5)
     assert len(probe.state) == n, "frames published after the fault"
@@ -66,7 +66,9 @@ def test_fast_mode_publishes_clock_faster_than_real_time_then_a_fault_stops_it(
     assert sim.stop(signal.SIGINT) == 0
 
 
-def _lockstep_run(processes: Any, ros: Any, name: str) -> tuple[list[Any], dict[str, str]]:
+def _lockstep_run(
+    processes: Any, ros: Any, name: str, lag: int
+) -> tuple[list[Any], dict[str, str]]:
     """A 0.4 s lockstep run; an in-process controller answers each state with a slip law."""
     node = ros.node(f"lockstep_{name}")
     probe = PlantProbe(node)
@@ -95,18 +97,22 @@ def _lockstep_run(processes: Any, ros: Any, name: str) -> tuple[list[Any], dict[
             "-p", "duration:=0.4",
             "-p", "exit_when_done:=true",
             "-p", "lockstep_timeout:=5.0",
+            "-p", f"lockstep_lag:={lag}",
         ],
     )
     assert ros.spin_until(lambda: probe.last_values().get("finished") == "True", 90.0), (
         sim.output()
     )
+    assert ros.spin_until(lambda: len(probe.joints) >= 400, 10.0)
     assert sim.wait(10.0) == 0
     ros.executor.remove_node(node)
     return probe.joints.messages, probe.last_values()
 
 
-def test_lockstep_runs_are_identical(processes: Any, ros: Any) -> None:
-    runs = [_lockstep_run(processes, ros, name) for name in ("a", "b")]
+@pytest.mark.parametrize("lag", [0, 1])
+def test_lockstep_runs_are_identical(processes: Any, ros: Any, lag: int) -> None:
+    """Two runs, same controller: bit-identical joint states (lag 1: pipelined answers)."""
+    runs = [_lockstep_run(processes, ros, f"{name}{lag}", lag) for name in ("a", "b")]
     for joints, values in runs:
         assert values["lockstep_timeouts"] == "0"
         assert [stamp_ns(m) for m in joints] == [k * PERIOD_NS for k in range(1, 401)]

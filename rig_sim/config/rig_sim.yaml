@@ -15,6 +15,7 @@ rig_sim:
     lockstep_timeout: 1.0        # [s] wall time to wait for the controller's answer
     lockstep_start_timeout: 30.0 # [s] wall time to wait for a controller before starting
     lockstep_divider: 1          # frames per control period in lockstep
+    lockstep_lag: 0              # wait for the answer to frame k - lag (1: pipelined)
     publish_clock: true          # /clock in fast and lockstep modes
     duration: 0.0                # [s] simulated; 0 = run until shut down
     exit_when_done: false        # exit with code 0 when the duration is reached

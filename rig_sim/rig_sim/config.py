@@ -53,6 +53,7 @@ class SimConfig:
     lockstep_timeout: float
     lockstep_start_timeout: float
     lockstep_divider: int
+    lockstep_lag: int
     publish_clock: bool
     duration: float
     exit_when_done: bool
@@ -125,6 +126,14 @@ _SPECS: tuple[_Spec, ...] = (
         3600.0,
     ),
     _Spec("lockstep_divider", 1, "lockstep: frames per control period", 1, 1000),
+    _Spec(
+        "lockstep_lag",
+        0,
+        "lockstep: frame k+1 waits for the answer to frame k - lag (0: to the last state; "
+        "1: pipelined, the answer to k is applied from frame k+2)",
+        0,
+        10,
+    ),
     _Spec("publish_clock", True, "publish /clock in fast and lockstep modes"),
     _Spec(
         "duration",
@@ -235,6 +244,7 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
         lockstep_timeout=float(values["lockstep_timeout"]),
         lockstep_start_timeout=float(values["lockstep_start_timeout"]),
         lockstep_divider=int(values["lockstep_divider"]),
+        lockstep_lag=int(values["lockstep_lag"]),
         publish_clock=bool(values["publish_clock"]),
         duration=float(values["duration"]),
         exit_when_done=bool(values["exit_when_done"]),

@@ -235,7 +235,7 @@ class RigSimNode(Node):
         stamp_ns = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
         seq = int(msg.state_sequence)
         if seq == 0 and stamp_ns > 0:
-            seq = round(stamp_ns / self.period_ns)  # stamps are k * period in this simulator
+            seq = stamp_ns // self.period_ns  # frame k has the stamp k * period here
         i = seq % _PUBLISH_RING
         if self._latency_on and seq > 0 and self._publish_seq[i] == seq:
             latency = now - int(self._publish_ns[i])
@@ -246,6 +246,7 @@ class RigSimNode(Node):
             RawBrakeCommand(
                 stamp_ns=stamp_ns,
                 state_sequence=int(msg.state_sequence),
+                answers=seq,
                 enable=bool(msg.enable),
                 command_type=int(msg.command_type),
                 torque=(float(torque[0]), float(torque[1])),
@@ -478,6 +479,8 @@ class RigSimNode(Node):
         duration = cfg.duration
         warmup = cfg.statistics_warmup
         set_names: dict[tuple[int, ...], str] = {}  # friction per wheel -> RigState.friction_set
+        held: list[RawBrakeCommand] = []  # lockstep: answers to frames not due yet
+        seq_done = 0  # sequence of the last published frame
         self._set_name_cache = set_names
         while not stop.is_set():
             if realtime:
@@ -488,7 +491,15 @@ class RigSimNode(Node):
                 woke = time.monotonic_ns()
                 deadline = 0
             # --- commands and operator inputs, at the start of the frame --------------------
-            for raw in self.mailbox.drain():
+            raws = self.mailbox.drain()
+            if lockstep:
+                # Apply exactly the answers up to frame (last frame - lag), in order; later
+                # answers wait for their frame, so the run does not depend on timing.
+                limit = seq_done - cfg.lockstep_lag
+                raws = held + raws
+                held = [r for r in raws if r.answers > limit]
+                raws = [r for r in raws if r.answers <= limit]
+            for raw in raws:
                 arbiter.offer(
                     check_brake_command(
                         enable=raw.enable,
@@ -565,6 +576,7 @@ class RigSimNode(Node):
             timing.output_ns = int(phases.get("output", 0)) + (now - t_model1)
             timing.total_ns = total
             self.pub_timing.publish(timing)
+            seq_done = seq
             self.frames += 1
             if t_prev >= warmup:
                 self.stat_frames += 1
@@ -592,9 +604,10 @@ class RigSimNode(Node):
                 self._publish_diagnostics()
                 return
             # --- lockstep: wait for the controller's answer to this frame -------------------
-            if lockstep and seq % cfg.lockstep_divider == 0:
+            wait_for = seq - cfg.lockstep_lag
+            if lockstep and wait_for >= 1 and wait_for % cfg.lockstep_divider == 0:
                 answered = self.mailbox.wait_for_answer(
-                    sequence=seq, stamp_ns=stamp_ns, timeout=cfg.lockstep_timeout
+                    sequence=wait_for, timeout=cfg.lockstep_timeout
                 )
                 if stop.is_set():
                     break

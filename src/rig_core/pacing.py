@@ -334,6 +334,8 @@ class RawBrakeCommand:
 
     stamp_ns: int
     state_sequence: int
+    #: frame sequence this command answers (state_sequence, or derived from the stamp; 0: none)
+    answers: int
     enable: bool
     command_type: int
     torque: tuple[float, float]
@@ -353,6 +355,8 @@ class CommandMailbox:
         self._capacity = capacity
         self._cond = threading.Condition()
         self.dropped = 0
+        #: Highest frame sequence answered by any command received so far (0: none).
+        self.latest_answer = 0
         self._closed = False
 
     def put(self, command: RawBrakeCommand) -> None:
@@ -361,6 +365,7 @@ class CommandMailbox:
                 self._queue.popleft()
                 self.dropped += 1
             self._queue.append(command)
+            self.latest_answer = max(self.latest_answer, command.answers)
             self._cond.notify_all()
 
     def drain(self) -> list[RawBrakeCommand]:
@@ -372,24 +377,23 @@ class CommandMailbox:
             self._queue.clear()
             return items
 
-    def wait_for_answer(self, *, sequence: int, stamp_ns: int, timeout: float) -> bool:
-        """Block until a queued command answers frame ``sequence`` / ``stamp_ns``.
+    def wait_for_answer(self, *, sequence: int, timeout: float) -> bool:
+        """Block until a command answering frame ``sequence`` (or a later one) has arrived.
 
-        A command answers the frame when its ``state_sequence`` equals ``sequence`` or its
-        stamp equals ``stamp_ns``. Returns False on timeout [s] or when closed.
+        A command answers frame ``RawBrakeCommand.answers`` (its ``state_sequence``, or the
+        frame its stamp names); commands taken by an earlier :meth:`drain` count too.
+        Returns False on timeout [s] or when closed.
         """
         deadline = time.monotonic() + timeout
         with self._cond:
-            while True:
-                for cmd in self._queue:
-                    if cmd.state_sequence == sequence or cmd.stamp_ns == stamp_ns:
-                        return True
+            while self.latest_answer < sequence:
                 if self._closed:
                     return False
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
                     return False
                 self._cond.wait(remaining)
+            return True
 
     def close(self) -> None:
         """Wake every waiter for good (used at shutdown)."""

@@ -215,6 +215,7 @@ def _raw(seq: int, stamp: int = 0) -> RawBrakeCommand:
     return RawBrakeCommand(
         stamp_ns=stamp,
         state_sequence=seq,
+        answers=seq if seq else stamp // PERIOD,
         enable=True,
         command_type=0,
         torque=(1.0, 1.0),
@@ -234,18 +235,20 @@ def test_mailbox_drains_in_order_and_bounds_its_size() -> None:
 def test_mailbox_waits_for_the_answer_to_a_frame() -> None:
     box = CommandMailbox()
     box.put(_raw(1))
-    assert not box.wait_for_answer(sequence=2, stamp_ns=2_000_000, timeout=0.01)
+    assert not box.wait_for_answer(sequence=2, timeout=0.01)
+    box.drain()
+    assert box.wait_for_answer(sequence=1, timeout=0.0)  # drained answers still count
 
     def answer_later() -> None:
         time.sleep(0.02)
-        box.put(_raw(0, stamp=2_000_000))  # answers by stamp, sequence unknown
+        box.put(_raw(0, stamp=3 * PERIOD))  # answers frame 3 by stamp, sequence unknown
 
     thread = threading.Thread(target=answer_later)
     thread.start()
-    assert box.wait_for_answer(sequence=2, stamp_ns=2_000_000, timeout=5.0)
+    assert box.wait_for_answer(sequence=2, timeout=5.0)  # a later answer covers frame 2
     thread.join()
     box.close()
-    assert not box.wait_for_answer(sequence=99, stamp_ns=1, timeout=5.0)
+    assert not box.wait_for_answer(sequence=99, timeout=5.0)
 
 
 def test_histogram_quantiles_against_numpy() -> None:
