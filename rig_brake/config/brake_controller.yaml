@@ -24,7 +24,7 @@ brake_controller:
     brake_start_speed: 1.5444     # [m/s] = 5.56 km/h; 0 = only by command
     brake_start_tolerance: 0.02   # [m/s]
     safe_output: release          # or hold
-    input_timeout: 0.1            # [s]
+    input_timeout: 0.2            # [s]
     control_period: 0.001         # [s]
     state_pairing_timeout: 0.005  # [s]
     diagnostics_period: 1.0       # [s]

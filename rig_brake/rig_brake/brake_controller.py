@@ -123,6 +123,7 @@ class BrakeControllerNode(Node):
         self._compute_ns_last = 0
         self._last_ref = np.full(2, math.nan)
         self._last_diag_ns = 0
+        self._last_tick_ns = time.monotonic_ns()
         self.create_timer(self._watchdog_period, self._on_watchdog)
         self.get_logger().info(
             f"ready: kp={self._config.kp:g} ki={self._config.ki:g} "
@@ -196,7 +197,7 @@ class BrakeControllerNode(Node):
         self._safe_output = declare_str(self, "safe_output", "release",
                                         "output on stale or invalid input: release or hold",
                                         choices=list(SAFE_OUTPUTS))
-        self._input_timeout = f(self, "input_timeout", 0.1,
+        self._input_timeout = f(self, "input_timeout", 0.2,
                                 "no joint state for this long -> stale, safe output [s]",
                                 low=1e-3, high=60.0)
         self._period = f(self, "control_period", 0.001,
@@ -391,8 +392,14 @@ class BrakeControllerNode(Node):
         now = time.monotonic_ns()
         if self._pending is not None and now - self._pending.made_ns > self._pairing_timeout * 1e9:
             self._flush_pending()
+        # A late tick means this process was starved: joint states may be queued unread, so
+        # no stale verdict on this tick (it would be a false alarm that resets the law).
+        late_ns = (self._watchdog_period + self._input_timeout / 2) * 1e9
+        on_time = now - self._last_tick_ns <= late_ns
+        self._last_tick_ns = now
         if (
-            self._last_input_ns is not None
+            on_time
+            and self._last_input_ns is not None
             and now - self._last_input_ns > self._input_timeout * 1e9
         ):
             if self._input_state != "stale":

@@ -1,0 +1,142 @@
+"""The paper's braking case closed over DDS: rig_sim (lockstep) and brake_controller processes.
+
+The test process plays the operator: it publishes the friction condition (wet at the start,
+dry once the rig reports 4 s of simulated time) on the latched /rig/friction_condition topic
+that both the simulator and the controller take. It records the rig state, the contacts and
+the controller's commands and checks the physics: slip near 0.2 then 0.1, the adhesion the
+paper reports, and one answer per frame carrying that frame's stamp and sequence.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import QoSProfile
+
+from rig_msgs.msg import BrakeCommand, ContactStates, FrictionCondition, RigState
+from rig_tools import contract
+
+pytestmark = pytest.mark.system
+
+DURATION = 8.0
+SWITCH_AT = 4.0
+
+
+def deep(qos: QoSProfile, depth: int = 20000) -> QoSProfile:
+    return QoSProfile(reliability=qos.reliability, durability=qos.durability,
+                      history=qos.history, depth=depth)
+
+
+def brake_params() -> Path:
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("rig_brake")) / "config" / "brake_controller.yaml"
+
+
+def test_braking_case_closed_over_dds_with_rig_sim(processes: Any, ros: Any) -> None:
+    node = ros.node("brake_case_operator")
+    states: list[RigState] = []
+    commands: list[BrakeCommand] = []
+    contacts: list[ContactStates] = []
+    node.create_subscription(RigState, contract.RIG_STATE, states.append,
+                             deep(contract.STREAM_QOS))
+    node.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, commands.append,
+                             deep(contract.COMMAND_QOS))
+    node.create_subscription(ContactStates, contract.CONTACTS, contacts.append,
+                             deep(contract.STREAM_QOS))
+    sim_status: list[dict[str, str]] = []
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        sim_status.extend({kv.key: kv.value for kv in st.values} for st in msg.status
+                          if st.name == "rig_sim: plant")
+
+    node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diag,
+                             contract.COMMAND_QOS)
+    friction = node.create_publisher(FrictionCondition, contract.FRICTION_CONDITION,
+                                     contract.LATCHED_QOS)
+
+    def operator(condition: int) -> None:
+        friction.publish(FrictionCondition(wheel=-1, condition=condition,
+                                           slip_reference=math.nan))
+
+    operator(FrictionCondition.WET)
+    ctrl = processes.start_node("rig_brake", "brake_controller",
+                                ros_args=["--params-file", str(brake_params())])
+    sim = processes.start_node(
+        "rig_sim", "rig_sim_node",
+        ros_args=["-p", "mode:=lockstep", "-p", "scenario:=braking",
+                  "-p", f"duration:={DURATION}", "-p", "exit_when_done:=true",
+                  "-p", "stream_depth:=1000", "-p", "lockstep_timeout:=2.0"],
+    )
+    switched = False
+
+    def progress() -> bool:
+        nonlocal switched
+        if not switched and states and states[-1].sim_time >= SWITCH_AT:
+            operator(FrictionCondition.DRY)
+            switched = True
+        return bool(states) and states[-1].sim_time >= DURATION - 0.002
+
+    assert ros.spin_until(progress, timeout=90.0), (
+        f"{len(states)} states; sim alive {sim.alive()}, controller alive {ctrl.alive()}"
+    )
+    ros.spin_for(0.5)
+    assert sim.stop(signal.SIGINT) == 0, "rig_sim ends the run (exit_when_done) with code 0"
+    assert ctrl.alive(), "the controller must keep running"
+    assert ctrl.stop(signal.SIGTERM) == 0, "the controller must exit cleanly on SIGTERM"
+
+    # --- one answer per frame, with the frame's stamp and sequence ------------------------
+    # Lockstep: the simulator waited for the answer to every frame and none timed out.
+    assert sim_status, "no rig_sim status received"
+    assert sim_status[-1]["lockstep_timeouts"] == "0", sim_status[-1]
+    # (the answer to the last frame arrives after the run ended)
+    assert int(sim_status[-1]["commands_accepted"]) >= DURATION * 1000 - 1, sim_status[-1]
+    assert sim_status[-1]["commands_rejected"] == "0", sim_status[-1]
+    assert all(s.healthy for s in states)
+    seqs = np.array([s.sequence for s in states])
+    assert len(states) >= 0.95 * DURATION * 1000, len(states)
+    # This (Python) recorder may miss some of the 1 kHz commands; what it got must pair up.
+    by_stamp = {contract.stamp_to_ns(c.header.stamp): c for c in commands}
+    paired = [by_stamp.get(contract.stamp_to_ns(s.header.stamp)) for s in states]
+    answered = [c for c in paired if c is not None]
+    assert len(answered) >= 0.3 * len(states)
+    assert sum(c.state_sequence == s.sequence for c, s in zip(paired, states, strict=True)
+               if c is not None) >= 0.99 * len(answered)
+    assert all(c.compute_time_ns > 0 for c in answered)
+    assert np.all(np.diff(seqs) > 0)
+
+    # --- physics -------------------------------------------------------------------------
+    t = np.array([s.sim_time for s in states])
+    slip = np.array([s.wheelset_slip for s in states])
+    dry_frames = np.nonzero([s.friction_condition[0] == RigState.FRICTION_DRY for s in states])[0]
+    assert dry_frames.size, "the plant never switched to dry"
+    t_dry = t[dry_frames[0]]
+    assert SWITCH_AT <= t_dry < SWITCH_AT + 0.5
+    refs = np.array([c.slip_reference[0] for c in answered])
+    assert set(np.round(refs, 6)) == {0.2, 0.1}
+    for ref, (a, b) in ((0.2, (1.0, t_dry)), (0.1, (t_dry + 1.0, DURATION))):
+        s = slip[(t >= a) & (t < b)]
+        assert np.all(np.abs(s.mean(axis=0) - ref) < 0.005), (ref, s.mean(axis=0))
+        assert np.all(np.ptp(s, axis=0) < 0.004), (ref, np.ptp(s, axis=0))
+    assert np.all(slip[t < t_dry].max(axis=0) < 0.22)
+    assert np.all(slip[t > t_dry + 0.05].max(axis=0) < 0.11)
+
+    def adhesion(a: float, b: float) -> float:
+        vals = []
+        for m in contacts:
+            tm = contract.stamp_to_ns(m.header.stamp) * 1e-9
+            if a <= tm < b:
+                act = [c for c in m.contacts if c.active]
+                vals.append(sum(abs(c.creep_force_longitudinal) for c in act)
+                            / sum(c.normal_force for c in act))
+        assert len(vals) > 50, (a, b, len(vals))
+        return float(np.mean(vals))
+
+    assert adhesion(1.0, t_dry) == pytest.approx(0.11, abs=0.01)
+    assert adhesion(t_dry + 1.0, DURATION) == pytest.approx(0.19, abs=0.015)
