@@ -11,7 +11,10 @@ Figures (one JSON object on the last line of stdout):
     cpu_pct               CPU of each process over the window, from /proc/<pid>/stat
                           utime + stime deltas, in % of one core (the machine has 200 %);
     suite_cpu_pct         their sum;
-    lockstep_rtf          simulated time / wall time of a lockstep run with the same controller.
+    lockstep_rtf          simulated time / wall time of a lockstep run with the same controller
+                          (lockstep_lag 0: each frame waits for the answer to the last state);
+    lockstep_rtf_lag1     the same, pipelined (lockstep_lag 1: the answer to frame k is
+                          applied from frame k + 2, so sim and controller overlap).
 
 Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--warmup 3]
 Runs in its own ROS domain with localhost-only discovery.
@@ -175,11 +178,13 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
     }
 
 
-def lockstep_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path) -> dict[str, Any]:
+def lockstep_phase(
+    args: argparse.Namespace, env: dict[str, str], run_dir: Path, *, lag: int
+) -> dict[str, Any]:
     from rig_tools.launcher import ProcessSet
 
     probe = DiagnosticsProbe(int(env["ROS_DOMAIN_ID"]))
-    procs = ProcessSet(run_dir / "lockstep", env)
+    procs = ProcessSet(run_dir / f"lockstep_lag{lag}", env)
     try:
         _, controller = start_controller(procs, mode="lockstep")
         sim_proc = procs.start_node(
@@ -190,6 +195,7 @@ def lockstep_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
                 "scenario": args.scenario,
                 "duration": float(args.lockstep_duration),
                 "exit_when_done": True,
+                "lockstep_lag": lag,
             },
         )
         ok = probe.spin_until(
@@ -235,8 +241,10 @@ def main(argv: list[str] | None = None) -> int:
             run_dir = Path(tmp)
             rt = realtime_phase(args, env, run_dir)
             print(f"realtime phase: {json.dumps(rt, default=str)}", flush=True)
-            ls = lockstep_phase(args, env, run_dir)
-            print(f"lockstep phase: {json.dumps(ls, default=str)}", flush=True)
+            ls = lockstep_phase(args, env, run_dir, lag=0)
+            print(f"lockstep phase (lag 0): {json.dumps(ls, default=str)}", flush=True)
+            ls1 = lockstep_phase(args, env, run_dir, lag=1)
+            print(f"lockstep phase (lag 1): {json.dumps(ls1, default=str)}", flush=True)
     finally:
         lease.release()
     sim = rt["sim"]
@@ -263,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
         "lockstep_wall_s": round(_f(ls["sim"], "loop_wall_s"), 3),
         "lockstep_rtf": round(_f(ls["sim"], "real_time_factor"), 3),
         "lockstep_timeouts": int(_f(ls["sim"], "lockstep_timeouts")),
+        "lockstep_rtf_lag1": round(_f(ls1["sim"], "real_time_factor"), 3),
+        "lockstep_timeouts_lag1": int(_f(ls1["sim"], "lockstep_timeouts")),
         "exit_codes": rt["exit_codes"],
     }
     print(json.dumps(result))
