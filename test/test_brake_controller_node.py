@@ -1,0 +1,200 @@
+"""brake_controller as a process, driven by this test as the rig: answers, pairing, friction
+reference, enable topic, NaN and stale input, diagnostics, bad parameters, clean shutdown."""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from typing import Any
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from rig_msgs.msg import BrakeCommand, FrictionCondition, RigState
+from rig_tools import contract
+
+pytestmark = pytest.mark.system
+
+R0, RR, V = 0.115, 0.200, 5.56 / 3.6
+STATUS = "brake_controller: control"
+
+
+class FakeRig:
+    """Publishes joint states and rig states like a plant; records commands and statuses."""
+
+    def __init__(self, ros: Any) -> None:
+        self.ros = ros
+        node = ros.node("fake_rig")
+        self.joint_pub = node.create_publisher(JointState, contract.JOINT_STATES,
+                                               contract.STREAM_QOS)
+        self.state_pub = node.create_publisher(RigState, contract.RIG_STATE, contract.STREAM_QOS)
+        self.friction_pub = node.create_publisher(FrictionCondition, contract.FRICTION_CONDITION,
+                                                  contract.LATCHED_QOS)
+        self.enable_pub = node.create_publisher(Bool, "/brake_controller/enable",
+                                                contract.COMMAND_QOS)
+        self.commands: dict[int, BrakeCommand] = {}
+        self.all_commands: list[BrakeCommand] = []
+        self.levels: list[tuple[int, str, dict[str, str]]] = []
+        node.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, self._on_cmd, 1000)
+        node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, 100)
+        self.seq = 0
+
+    def _on_cmd(self, msg: BrakeCommand) -> None:
+        self.all_commands.append(msg)
+        self.commands[contract.stamp_to_ns(msg.header.stamp)] = msg
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name == STATUS:
+                lvl = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+                self.levels.append((lvl, st.message, {kv.key: kv.value for kv in st.values}))
+
+    def frame(self, *, slip: float = 0.05, nan: bool = False, state_first: bool = True) -> int:
+        """Publish frame seq+1 (stamp = seq ms); returns the stamp in ns."""
+        self.seq += 1
+        stamp_ns = self.seq * 1_000_000
+        omega = (1.0 - slip) * V / R0
+        js = JointState(name=list(contract.JOINT_NAMES))
+        contract.ns_to_stamp(stamp_ns, js.header.stamp)
+        js.velocity = [math.nan if nan else omega, omega] + [V / RR] * 4
+        js.position = [0.0] * 6
+        js.effort = [0.0] * 6
+        st = RigState(sequence=self.seq, healthy=True, sim_time=stamp_ns * 1e-9)
+        contract.ns_to_stamp(stamp_ns, st.header.stamp)
+        first, second = (self.state_pub, self.joint_pub) if state_first else (
+            self.joint_pub, self.state_pub)
+        first.publish(st if state_first else js)
+        second.publish(js if state_first else st)
+        return stamp_ns
+
+    def answer(self, stamp_ns: int, timeout: float = 5.0) -> BrakeCommand:
+        assert self.ros.spin_until(lambda: stamp_ns in self.commands, timeout), (
+            f"no answer to stamp {stamp_ns}")
+        return self.commands[stamp_ns]
+
+    def run(self, n: int, **kw: Any) -> list[BrakeCommand]:
+        out = []
+        for _ in range(n):
+            out.append(self.answer(self.frame(**kw)))
+        return out
+
+    def wait_level(self, level: int, timeout: float = 5.0) -> tuple[int, str, dict[str, str]]:
+        n0 = len(self.levels)
+        assert self.ros.spin_until(
+            lambda: any(lv[0] == level for lv in self.levels[n0:]), timeout
+        ), f"no level {level} status; got {self.levels[n0:][-3:]}"
+        return next(lv for lv in self.levels[n0:] if lv[0] == level)
+
+
+def start_controller(processes: Any, *extra: str) -> Any:
+    params = ["-p", "brake_on_start:=true", "-p", "input_timeout:=0.3",
+              "-p", "diagnostics_period:=0.2", *extra]
+    return processes.start_node("rig_brake", "brake_controller", ros_args=params)
+
+
+def connect(rig: FakeRig, ctrl: Any) -> None:
+    """Publish frames until the controller answers (discovery)."""
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        stamp = rig.frame()
+        if rig.ros.spin_until(lambda s=stamp: s in rig.commands, 0.2):
+            return
+    raise AssertionError(f"controller never answered:\n{ctrl.output()}")
+
+
+def test_answers_each_state_and_follows_commands(processes: Any, ros: Any) -> None:
+    rig = FakeRig(ros)
+    ctrl = start_controller(processes)
+    connect(rig, ctrl)
+    # Every joint state answered with its stamp and the paired RigState's sequence, whichever
+    # of the two arrives first.
+    for state_first in (True, False):
+        for _ in range(20):
+            stamp = rig.frame(state_first=state_first)
+            cmd = rig.answer(stamp)
+            assert cmd.state_sequence == rig.seq
+            assert cmd.command_type == BrakeCommand.TYPE_TORQUE and cmd.enable
+            assert cmd.compute_time_ns > 0
+    # Dry by default (0.1); slip 0.05 below it -> the torque grows.
+    cmds = rig.run(50)
+    assert list(cmds[-1].slip_reference) == [0.1, 0.1]
+    assert cmds[-1].torque[0] > cmds[0].torque[0] > 0.0
+    # The operator's friction condition picks the reference; an override wins.
+    rig.friction_pub.publish(FrictionCondition(wheel=-1, condition=FrictionCondition.WET,
+                                               slip_reference=math.nan))
+    assert ros.spin_until(lambda: list(rig.run(1)[0].slip_reference) == [0.2, 0.2], 5.0)
+    rig.friction_pub.publish(FrictionCondition(wheel=-1, condition=FrictionCondition.CUSTOM,
+                                               slip_reference=0.15))
+    assert ros.spin_until(lambda: list(rig.run(1)[0].slip_reference) == [0.15, 0.15], 5.0)
+    # Stop by command: released; start again: torque.
+    rig.enable_pub.publish(Bool(data=False))
+    assert ros.spin_until(lambda: rig.run(1)[0].command_type == BrakeCommand.TYPE_RELEASE, 5.0)
+    cmd = rig.run(1)[0]
+    assert not cmd.enable and math.isnan(cmd.slip_reference[0])
+    rig.enable_pub.publish(Bool(data=True))
+    assert ros.spin_until(lambda: rig.run(1)[0].command_type == BrakeCommand.TYPE_TORQUE, 5.0)
+    assert ctrl.stop(signal.SIGTERM) == 0
+
+
+def test_nan_and_stale_input_give_the_safe_output_and_recover(processes: Any, ros: Any) -> None:
+    rig = FakeRig(ros)
+    ctrl = start_controller(processes)
+    connect(rig, ctrl)
+    rig.run(100)
+    assert rig.wait_level(0)[1] == "braking"
+    # NaN input: that very state is answered with the safe output (release), ERROR reported.
+    cmd = rig.answer(rig.frame(nan=True))
+    assert cmd.command_type == BrakeCommand.TYPE_RELEASE and not cmd.enable
+    assert list(cmd.torque) == [0.0, 0.0]
+    _, message, values = rig.wait_level(2)
+    assert "not finite" in message and values["input"] == "invalid"
+    # Valid input again: braking resumes from zero torque (the law was reset), OK again.
+    cmds = rig.run(30)
+    assert cmds[0].command_type == BrakeCommand.TYPE_TORQUE and cmds[-1].torque[0] > 0.0
+    rig.wait_level(0)
+    # No input for longer than input_timeout: stale, WARN, release commands keep coming.
+    n0 = len(rig.all_commands)
+    _, message, values = rig.wait_level(1, timeout=5.0)
+    assert "no /rig/joint_states" in message and values["input"] == "stale"
+    assert ros.spin_until(lambda: len(rig.all_commands) > n0 + 2, 5.0)
+    safe = rig.all_commands[-1]
+    assert safe.command_type == BrakeCommand.TYPE_RELEASE and safe.state_sequence == 0
+    # Recovery when valid input resumes.
+    rig.run(20)
+    rig.wait_level(0)
+    assert ctrl.stop(signal.SIGINT) == 0
+
+
+def test_hold_safe_output_keeps_the_last_torque(processes: Any, ros: Any) -> None:
+    rig = FakeRig(ros)
+    ctrl = start_controller(processes, "-p", "safe_output:=hold")
+    connect(rig, ctrl)
+    last = rig.run(100)[-1]
+    cmd = rig.answer(rig.frame(nan=True))
+    assert cmd.command_type == BrakeCommand.TYPE_HOLD and cmd.enable
+    assert list(cmd.torque) == list(last.torque) and last.torque[0] > 0.0
+    assert ctrl.stop(signal.SIGTERM) == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["-p", "kp:=-5.0"], "parameter kp = -5.0 is out of range"),
+        (["-p", "safe_output:=explode"], "parameter safe_output = 'explode' is out of range"),
+        (["-p", "torque_min:=10.0", "-p", "torque_max:=5.0"], "torque_max = 5.0 is out of range"),
+    ],
+)
+def test_bad_parameters_stop_before_publishing(
+    processes: Any, ros: Any, args: list[str], needle: str
+) -> None:
+    node = ros.node("bad_param_probe")
+    got: list[BrakeCommand] = []
+    node.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, got.append, 10)
+    proc = processes.start_node("rig_brake", "brake_controller", ros_args=args)
+    code = proc.wait(30.0)
+    assert code == 2, proc.output()
+    assert needle in proc.output()
+    assert not got
