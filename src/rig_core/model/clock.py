@@ -19,7 +19,7 @@ if _nb_config.DISABLE_JIT:
         return time.perf_counter_ns()
 
 else:
-    from llvmlite import ir
+    from llvmlite import ir  # type: ignore[import-untyped]
     from numba import types
     from numba.core import cgutils
     from numba.extending import intrinsic
@@ -43,4 +43,4 @@ else:
 
         return sig, codegen
 
-    mono_ns = _mono_ns_intrinsic  # type: ignore[assignment]
+    mono_ns = _mono_ns_intrinsic

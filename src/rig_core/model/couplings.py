@@ -395,7 +395,7 @@ def build_couplings(p: RigParameters, variant: Variant) -> CouplingArrays:
 
 
 def _pack(bld: _Builder) -> CouplingArrays:
-    def pts(items: list, ai: int, bi: int, pi: int) -> tuple[FloatArray, FloatArray]:  # type: ignore[type-arg]
+    def pts(items: list, ai: int, bi: int, pi: int) -> tuple[FloatArray, FloatArray]:
         pa = np.array([bld.offset(it[ai], it[pi]) for it in items]).reshape(-1, 3)
         pb = np.array([bld.offset(it[bi], it[pi]) for it in items]).reshape(-1, 3)
         return pa, pb

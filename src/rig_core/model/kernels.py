@@ -426,7 +426,7 @@ def rhs(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def _wheelset_block_acc(
+def _wheelset_block_acc(  # type: ignore[no-untyped-def]
     w,
     x,
     P6,
@@ -437,7 +437,7 @@ def _wheelset_block_acc(
     y_min,
     dy,
     prm_tab,
-    wrow,  # type: ignore[no-untyped-def]
+    wrow,
     ws,
     cload,
     ccont,
