@@ -27,6 +27,7 @@ setup(
             # one line per executable, sorted by name
             "recorder = rig_tools.recorder:main",
             "replay = rig_tools.replay:main",
+            "rig = rig_tools.cli:main",
             "timing_monitor = rig_tools.timing_monitor:main",
         ],
     },

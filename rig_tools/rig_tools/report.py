@@ -113,7 +113,8 @@ def friction_phases(data: RunData) -> list[PhaseFigures]:
         ref = np.full(2, np.nan)
         if data.t_command.size:
             in_cmd = (data.t_command >= t0 + 0.5 * (t1 - t0)) & (data.t_command <= t1)
-            if in_cmd.any():
+            finite = np.isfinite(data.slip_reference[in_cmd]).any(axis=0)
+            if in_cmd.any() and finite.all():
                 ref = np.nanmean(data.slip_reference[in_cmd], axis=0)
         adhesion = np.nan
         if data.t_contact.size:
@@ -296,3 +297,48 @@ def summary_markdown(data: RunData) -> str:
         ]
     lines += ["", "Plots: " + ", ".join(f"`{stem}.png`" for stem in PLOTS), ""]
     return "\n".join(lines)
+
+
+def load_timeseries(path: Path) -> RunData:
+    """A batch run of ``rig run`` / ``rig_core.model.run`` (``.npz`` with ``data``, ``columns``)."""
+    from rig_core.contact import load_contact_config
+
+    try:
+        with np.load(path) as archive:
+            table = np.asarray(archive["data"], dtype=np.float64)
+            columns = [str(c) for c in archive["columns"]]
+    except (OSError, KeyError, ValueError) as exc:
+        raise ReportError(
+            f"{path} is not a batch-run time series (.npz with data, columns): {exc}"
+        ) from None
+    if "time" not in columns:
+        raise ReportError(f"{path}: column 'time' missing")
+    table = table[np.isfinite(table[:, columns.index("time")])]  # rows after a fault are NaN
+    geometry = load_contact_config()
+
+    def col(name: str) -> FloatArray:
+        if name not in columns:
+            raise ReportError(f"{path}: column {name!r} missing")
+        return table[:, columns.index(name)]
+
+    roller = np.stack([col(f"roller_{k}.spin_rate") for k in range(4)], axis=1)
+    roller_speed = roller * geometry.roller_radius
+    spin = np.stack([col("wheelset_front.spin_rate"), col("wheelset_rear.spin_rate")], axis=1)
+    wheelset_speed = spin * geometry.wheel_radius
+    v = np.stack([roller_speed[:, :2].mean(axis=1), roller_speed[:, 2:].mean(axis=1)], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slip = np.where(np.abs(v) > 1e-3, 1.0 - wheelset_speed / v, np.nan)
+    t = col("time")
+    return RunData(
+        t=t,
+        slip=slip,
+        roller_speed=roller_speed,
+        wheelset_speed=wheelset_speed,
+        lateral=np.stack([col("wheelset_front.y"), col("wheelset_rear.y")], axis=1),
+        t_command=t,
+        slip_reference=np.full((t.size, 2), np.nan),
+        torque=np.stack([col("brake_torque_front"), col("brake_torque_rear")], axis=1),
+        t_contact=t,
+        adhesion=np.stack([col(f"wheel_{k}.adhesion") for k in range(4)], axis=1),
+        source=str(path),
+    )

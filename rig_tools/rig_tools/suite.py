@@ -55,7 +55,10 @@ def node_overrides(
             "variant": variant,
             "duration": duration,
         },
-        MONITOR.key: {"summary_path": _join(run_dir, "timing_summary.json")},
+        MONITOR.key: {
+            "summary_path": _join(run_dir, "timing_summary.json"),
+            "expect_real_time": mode == "realtime" if isinstance(mode, str) else True,
+        },
         RECORDER.key: {"output": _join(run_dir, "bag")},
     }
 

@@ -1,0 +1,398 @@
+"""The ``rig`` command line: one typed function per subcommand, each returning an exit code.
+
+    rig up [--scenario NAME] [--mode realtime|fast|lockstep] ...   the whole SIL suite
+    rig run SCENARIO [--variant realtime|full] ...                 a ROS-free batch run
+    rig replay BAG [--rate R] ...                                  replay a recording
+    rig report RUN_OR_BAG [--output DIR]                           plots and a summary
+    rig scenarios                                                  the built-in scenarios
+
+Every error is one line on stderr, ``rig: error: ...``, and a non-zero exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import math
+import os
+import signal
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from types import FrameType
+from typing import Any, NoReturn
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+MODES = ("realtime", "fast", "lockstep")
+VARIANTS = ("realtime", "full")
+
+
+class CliError(Exception):
+    """A user-facing error: printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad command line in one line, without the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"rig: error: {message} (see rig {self.prog.split()[-1]} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
+
+
+def _positive(name: str) -> Any:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (value > 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"{name} must be > 0 and finite, got {text}")
+        return value
+
+    return parse
+
+
+def _non_negative(name: str) -> Any:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (value >= 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"{name} must be >= 0 and finite, got {text}")
+        return value
+
+    return parse
+
+
+def _scenario_names() -> list[str]:
+    from rig_core.model import list_scenarios
+
+    return list(list_scenarios())
+
+
+def _check_scenario(name: str) -> None:
+    names = _scenario_names()
+    if name not in names:
+        raise CliError(f"unknown scenario {name!r}; built-in scenarios: {', '.join(names)}")
+
+
+def _default_run_dir(scenario: str) -> Path:
+    root = Path(os.environ.get("RIG_RUNS_DIR", Path(os.environ.get("RIG_ROOT", ".")) / "runs"))
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return root / f"{stamp}-{scenario}"
+
+
+# --- rig scenarios ------------------------------------------------------------------------------
+
+
+def cmd_scenarios() -> int:
+    """Print the built-in scenarios, one line each."""
+    from rig_core.model import load_scenario
+
+    for name in _scenario_names():
+        scenario = load_scenario(name)
+        print(f"{name:<28} {scenario.duration:7.1f} s  {scenario.description}")
+    return EXIT_OK
+
+
+# --- rig run ------------------------------------------------------------------------------------
+
+
+def cmd_run(
+    *, scenario: str, variant: str, output: Path | None, duration: float | None, progress: bool
+) -> int:
+    """Run a scenario ROS-free as fast as possible; write the time series and print a summary."""
+    from rig_core.model.run import run_scenario, summary, write_result
+
+    _check_scenario(scenario)
+    path = output or _default_run_dir(scenario) / "timeseries.npz"
+    if path.exists():
+        raise CliError(f"output {path} exists; choose another --output (never overwritten)")
+    if path.suffix not in (".npz", ".csv"):
+        raise CliError(f"--output {path}: the suffix must be .npz or .csv")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    result = run_scenario(
+        scenario,
+        variant=variant,  # type: ignore[arg-type]  # argparse choices guarantee the Literal
+        duration=duration,
+        progress=sys.stderr if progress else None,
+    )
+    write_result(result, path)
+    print(summary(result))
+    print(f"time series: {path}")
+    return EXIT_OK if result.healthy else EXIT_FAILURE
+
+
+# --- rig report ---------------------------------------------------------------------------------
+
+
+def cmd_report(*, source: Path, output: Path | None) -> int:
+    """Plots and a markdown summary of a recorded run (bag or run folder) or a batch run (.npz)."""
+    from rig_tools.report import ReportError, write_report
+
+    if not source.exists():
+        raise CliError(f"no such run, bag or time-series file: {source}")
+    try:
+        if source.suffix == ".npz":
+            from rig_tools.report import load_timeseries
+
+            data = load_timeseries(source)
+            default_out = source.parent / "report"
+        else:
+            from rig_tools.bagdata import load_bag
+
+            data = load_bag(source)
+            default_out = (source if source.is_dir() else source.parent) / "report"
+        written = write_report(data, output or default_out)
+    except ReportError as exc:
+        raise CliError(str(exc)) from None
+    print(f"report: {written[0].parent} ({len(written)} files)")
+    return EXIT_OK
+
+
+# --- rig replay ---------------------------------------------------------------------------------
+
+
+def cmd_replay(
+    *,
+    bag: Path,
+    rate: float,
+    start: float,
+    topics: Sequence[str],
+    remap: Sequence[str],
+    clock: bool,
+) -> int:
+    """Replay a recording onto its topics with the replay node; Ctrl-C stops it."""
+    from rig_tools.launcher import ProcessSet
+
+    if not bag.exists():
+        raise CliError(f"no such bag: {bag}")
+    for rule in remap:
+        if ":=" not in rule:
+            raise CliError(f"--remap {rule!r} is not of the form /from:=/to")
+    parameters: dict[str, object] = {"bag": str(bag.resolve()), "rate": rate, "start_offset": start}
+    parameters["publish_clock"] = clock
+    if topics:
+        parameters["topics"] = "[" + ",".join(topics) + "]"
+    if remap:
+        parameters["remap"] = "[" + ",".join(remap) + "]"
+    procs = ProcessSet(Path(os.environ.get("TMPDIR", "/tmp")) / f"rig-replay-{os.getpid()}")
+    proc = procs.start_node("rig_tools", "replay", parameters=parameters)
+    with _forward_signals(procs):
+        code = proc.popen.wait()
+    print(proc.output()[-2000:], end="")
+    return code
+
+
+# --- rig up -------------------------------------------------------------------------------------
+
+
+class _InterruptedError(Exception):
+    """Raised by the signal handler to leave the wait loop of ``rig up``."""
+
+
+class _forward_signals:  # noqa: N801 - used as a context manager
+    """SIGINT and SIGTERM to ``rig`` stop the suite cleanly instead of killing ``rig``."""
+
+    def __init__(self, procs: Any) -> None:
+        self.procs = procs
+        self.received: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, signum: int, _frame: FrameType | None) -> None:
+        self.received = signum
+        raise _InterruptedError
+
+    def __enter__(self) -> _forward_signals:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> bool:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self.procs.stop_all()
+        return exc[0] is _InterruptedError
+
+
+def cmd_up(
+    *,
+    scenario: str,
+    mode: str,
+    variant: str,
+    output: Path | None,
+    params: Path | None,
+    duration: float | None,
+    report: bool,
+    startup_timeout: float,
+) -> int:
+    """Start simulator, controller, monitor and recorder; wait for the run; tear down; report."""
+    from rig_core.model import load_scenario
+    from rig_tools import suite
+    from rig_tools.launcher import ProcessSet
+    from rig_tools.observer import RunObserver
+
+    _check_scenario(scenario)
+    run_dir = output or _default_run_dir(scenario)
+    if run_dir.exists():
+        raise CliError(f"output folder {run_dir} exists; choose another --output")
+    params_file = params or suite.suite_params_file()
+    if not params_file.is_file():
+        raise CliError(f"parameter file {params_file} not found")
+    scenario_spec = load_scenario(scenario)
+    sim_duration = duration if duration is not None else scenario_spec.duration
+    run_dir.mkdir(parents=True)
+    bag_dir = run_dir / "bag"
+    summary_json = run_dir / "timing_summary.json"
+
+    overrides = suite.node_overrides(
+        scenario=scenario, mode=mode, variant=variant, duration=sim_duration, run_dir=run_dir
+    )
+    print(f"rig up: scenario {scenario}, mode {mode}, variant {variant}, {sim_duration:g} s")
+    print(f"rig up: run folder {run_dir}")
+    procs = ProcessSet(run_dir / "logs")
+    outcome = "finished"
+    with _forward_signals(procs) as forward:
+        observer = RunObserver(scenario_spec)
+        try:
+            for node in suite.SUITE:
+                procs.start_node(
+                    node.package,
+                    node.executable,
+                    name=node.key,
+                    params_files=[params_file],
+                    parameters=overrides.get(node.key, {}),
+                )
+                if node is suite.CONTROLLER:
+                    # The plant starts last, once every observer listens to its state.
+                    observer.wait_for_listeners(len(suite.SUITE) - 1, timeout=startup_timeout)
+            outcome = observer.follow(
+                duration=sim_duration, processes=procs.processes, startup_timeout=startup_timeout
+            )
+        finally:
+            observer.close()
+    if forward.received is not None:
+        outcome = f"stopped by {signal.Signals(forward.received).name}"
+    codes = {p.name: p.returncode for p in procs.processes}
+    print(f"rig up: {outcome}; exit codes {codes}")
+    failed = [name for name, code in codes.items() if code not in (0, None)]
+    for name in failed:
+        proc = next(p for p in procs.processes if p.name == name)
+        print(f"--- {name} (log {proc.log_path}) ---\n{proc.output()[-1500:]}", file=sys.stderr)
+
+    _print_timing_summary(summary_json)
+    if report and bag_dir.exists():
+        try:
+            cmd_report(source=bag_dir, output=run_dir / "report")
+        except CliError as exc:
+            print(f"rig: error: report: {exc}", file=sys.stderr)
+            return EXIT_FAILURE
+    print(f"rig up: bag {bag_dir}\nrig up: logs {run_dir / 'logs'}")
+    if forward.received is not None:
+        return EXIT_INTERRUPTED
+    return EXIT_FAILURE if failed or outcome != "finished" else EXIT_OK
+
+
+def _print_timing_summary(path: Path) -> None:
+    if not path.is_file():
+        print(f"rig up: no timing summary ({path} missing)")
+        return
+    summary = json.loads(path.read_text())
+    print("timing summary (timing monitor):")
+    print(json.dumps(summary, indent=2)[:4000])
+    print(f"rig up: timing summary {path}")
+
+
+# --- parser -------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="rig", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    up = sub.add_parser("up", help="start the SIL suite and record a run")
+    up.add_argument("--scenario", default="braking", help="built-in scenario (rig scenarios)")
+    up.add_argument("--mode", choices=MODES, default="realtime")
+    up.add_argument("--variant", choices=VARIANTS, default="realtime")
+    up.add_argument("--output", type=Path, help="run folder (default runs/<time>-<scenario>)")
+    up.add_argument("--params", type=Path, help="suite parameter file (default: installed)")
+    up.add_argument("--duration", type=_positive("--duration"), help="simulated seconds")
+    up.add_argument("--no-report", dest="report", action="store_false")
+    up.add_argument("--startup-timeout", type=_positive("--startup-timeout"), default=30.0)
+
+    run = sub.add_parser("run", help="ROS-free batch run of a scenario")
+    run.add_argument("scenario")
+    run.add_argument("--variant", choices=VARIANTS, default="realtime")
+    run.add_argument("--output", type=Path, help="time-series file (.npz)")
+    run.add_argument("--duration", type=_positive("--duration"))
+    run.add_argument("--no-progress", dest="progress", action="store_false")
+
+    replay = sub.add_parser("replay", help="replay a recording")
+    replay.add_argument("bag", type=Path)
+    replay.add_argument("--rate", type=_positive("--rate"), default=1.0)
+    replay.add_argument("--start", type=_non_negative("--start"), default=0.0)
+    replay.add_argument("--topics", nargs="*", default=[])
+    replay.add_argument("--remap", nargs="*", default=[], help="/from:=/to")
+    replay.add_argument("--clock", action="store_true", help="publish /clock")
+
+    report = sub.add_parser("report", help="plots and a summary of a run")
+    report.add_argument("source", type=Path, help="run folder, bag or .npz time series")
+    report.add_argument("--output", type=Path)
+
+    sub.add_parser("scenarios", help="list the built-in scenarios")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "up":
+            return cmd_up(
+                scenario=args.scenario,
+                mode=args.mode,
+                variant=args.variant,
+                output=args.output,
+                params=args.params,
+                duration=args.duration,
+                report=args.report,
+                startup_timeout=args.startup_timeout,
+            )
+        if args.command == "run":
+            return cmd_run(
+                scenario=args.scenario,
+                variant=args.variant,
+                output=args.output,
+                duration=args.duration,
+                progress=args.progress,
+            )
+        if args.command == "replay":
+            return cmd_replay(
+                bag=args.bag,
+                rate=args.rate,
+                start=args.start,
+                topics=args.topics,
+                remap=args.remap,
+                clock=args.clock,
+            )
+        if args.command == "report":
+            return cmd_report(source=args.source, output=args.output)
+        return cmd_scenarios()
+    except CliError as exc:
+        print(f"rig: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("rig: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. `rig scenarios | head`
+        sys.stderr.close()
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""The ``rig up`` process's own small node: waits for the suite, follows the run's progress and
+plays the operator of the scenario: it announces the scenario's friction condition on
+``/rig/friction_condition`` when the simulated time reaches each change, as a person at the rig
+would when switching the water on and off. Simulator and controller both follow that topic.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from rig_core.model import Scenario
+from rig_msgs.msg import FrictionCondition, RigState
+from rig_tools import contract
+from rig_tools.launcher import ManagedProcess
+
+
+class RunObserver:
+    """Subscribes to the rig state (newest sample only) on a private context."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self._announced: tuple[int, ...] | None = None
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node("rig_up_observer", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.sim_time = math.nan
+        self.healthy = True
+        self.frames = 0
+        self.node.create_subscription(
+            RigState,
+            contract.RIG_STATE,
+            self._on_state,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+        )
+        self._friction_pub = self.node.create_publisher(
+            FrictionCondition, contract.FRICTION_CONDITION, contract.LATCHED_QOS
+        )
+        self.announce_friction(0.0)
+
+    def announce_friction(self, t: float) -> None:
+        """Publish the scenario's friction condition at time ``t`` if it changed.
+
+        One message for all wheels when they agree, else one per wheel (the topic is latched
+        with depth 1, so a late subscriber sees the last one: per-wheel schedules are then only
+        complete for subscribers that were up in time).
+        """
+        conditions = tuple(int(c) for c in self.scenario.inputs_at(t).friction)
+        if conditions == self._announced:
+            return
+        self._announced = conditions
+        wheels = [-1] if len(set(conditions)) == 1 else list(range(len(conditions)))
+        for wheel in wheels:
+            msg = FrictionCondition(
+                wheel=wheel, condition=conditions[max(wheel, 0)], slip_reference=math.nan
+            )
+            msg.header.stamp = self.node.get_clock().now().to_msg()
+            self._friction_pub.publish(msg)
+
+    def _on_state(self, msg: RigState) -> None:
+        self.sim_time = float(msg.sim_time)
+        self.healthy = bool(msg.healthy)
+        self.frames += 1
+
+    def wait_for_listeners(self, count: int, *, timeout: float) -> bool:
+        """Spin until ``count`` other subscribers listen to the rig state (or ``timeout``)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.node.count_subscribers(contract.RIG_STATE) >= count + 1:  # +1: ourselves
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return False
+
+    def follow(
+        self, *, duration: float, processes: Sequence[ManagedProcess], startup_timeout: float
+    ) -> str:
+        """Spin until the simulated time reaches ``duration``; say how the run ended."""
+        start = time.monotonic()
+        last_print = start
+        simulator = processes[-1]
+        while True:
+            self.executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if math.isfinite(self.sim_time):
+                self.announce_friction(self.sim_time)
+            if self.sim_time >= duration - 5e-4:
+                print(f"rig up: simulated {self.sim_time:.3f} s in {now - start:.1f} s wall time")
+                return "finished"
+            if not self.healthy:
+                return f"simulator reported a fault at t = {self.sim_time:.3f} s"
+            dead = [p.name for p in processes if not p.alive()]
+            if dead:
+                return f"process(es) {', '.join(dead)} ended early"
+            if self.frames == 0 and now - start > startup_timeout:
+                return (
+                    f"no rig state from the simulator (pid {simulator.pid}) "
+                    f"in {startup_timeout:g} s"
+                )
+            if now - last_print >= 1.0 and self.frames:
+                print(f"rig up: t = {self.sim_time:6.2f} s of {duration:g} s", flush=True)
+                last_print = now
+
+    def close(self) -> None:
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
