@@ -80,7 +80,7 @@ def slip_estimate(omega: float, v: float, r0: float, min_speed: float) -> float:
 
 
 @njit(cache=True)
-def _control_step(  # noqa: PLR0917 - flat-array kernel, positional by design
+def _control_step(
     p: FloatArray,
     state: FloatArray,
     dt: float,
