@@ -18,7 +18,7 @@ from rig_core.plant import N_CONTACT_FIELDS
 
 
 @njit(cache=True)
-def _loop(  # noqa: PLR0917
+def _loop(
     geom: np.ndarray,
     y_min: float,
     dy: float,

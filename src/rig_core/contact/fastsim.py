@@ -22,7 +22,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def fastsim(  # noqa: PLR0917 (numba kernel, positional scalars)
+def fastsim(
     nu_x: float,
     nu_y: float,
     phi: float,

@@ -23,7 +23,7 @@ F22 = G * A_SEMI * B_SEMI * C22
 F23 = G * (A_SEMI * B_SEMI) ** 1.5 * C23
 
 
-def pol(  # noqa: PLR0917
+def pol(
     nx: float, ny: float, phi: float, ka: float = 1.0, ks: float = 1.0, mu: float = MU
 ):
     return polach_force(nx, ny, phi, Q, A_SEMI, B_SEMI, C11, C22, C23, G, mu, ka, ks)
@@ -74,7 +74,7 @@ def test_odd_in_creepage(nx: float, ny: float, phi: float, ka: float, r: float) 
     q=st.floats(1e-3, 1e5),
 )
 @settings(deadline=None, max_examples=500)
-def test_bounded_by_mu_q(nx, ny, phi, ka, r, mu, q) -> None:  # noqa: PLR0917
+def test_bounded_by_mu_q(nx, ny, phi, ka, r, mu, q) -> None:
     fx, fy = polach_force(nx, ny, phi, q, A_SEMI, B_SEMI, C11, C22, C23, G, mu, ka, ka * r)
     assert math.isfinite(fx) and math.isfinite(fy)
     assert math.hypot(fx, fy) <= mu * q * (1.0 + 1e-12)
