@@ -345,9 +345,16 @@ class BrakeControllerNode(Node):
                 dt=dt, wheelset_speed=ws, roller_speed=rs, slip_reference=refs, braking=braking
             )
             cmd.enable = braking
-            cmd.command_type = BrakeCommand.TYPE_TORQUE if braking else BrakeCommand.TYPE_RELEASE
-            cmd.torque = [float(torque[0]), float(torque[1])]
-            cmd.slip_reference = [float(refs[0]), float(refs[1])] if braking else [math.nan] * 2
+            if braking:
+                cmd.command_type = BrakeCommand.TYPE_TORQUE
+                cmd.torque = [float(torque[0]), float(torque[1])]
+                cmd.slip_reference = [float(refs[0]), float(refs[1])]
+            else:
+                # The rig releases at once on RELEASE; the law restarts from zero to match.
+                self._controller.reset()
+                cmd.command_type = BrakeCommand.TYPE_RELEASE
+                cmd.torque = [0.0, 0.0]
+                cmd.slip_reference = [math.nan, math.nan]
             self._last_ref = refs
             if self._input_state != "ok":
                 self._set_input_state("ok", "valid input")
