@@ -1,0 +1,59 @@
+"""The node's parameters against its default file and the law's defaults (private context)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from rclpy.context import Context
+from rig_brake.brake_controller import BrakeControllerNode
+from rig_tools.params import ConfigError
+
+from rig_core.control import SlipControllerConfig
+
+CONFIG = Path(__file__).resolve().parents[1] / "config" / "brake_controller.yaml"
+LAW_KEYS = {f for f in SlipControllerConfig.__dataclass_fields__}
+
+
+def file_params() -> dict[str, object]:
+    return yaml.safe_load(CONFIG.read_text())["brake_controller"]["ros__parameters"]
+
+
+@pytest.fixture
+def context() -> Iterator[Context]:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+               args=["--ros-args", "--params-file", str(CONFIG)])
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_default_file_law_values_are_the_code_defaults() -> None:
+    values = {k: v for k, v in file_params().items() if k in LAW_KEYS}
+    assert set(values) == LAW_KEYS
+    assert SlipControllerConfig.from_mapping(values) == SlipControllerConfig()
+
+
+def test_every_file_parameter_is_declared(context: Context) -> None:
+    # rclpy ignores overrides nobody declares: a misspelt key would be silently lost.
+    node = BrakeControllerNode(context=context)
+    try:
+        for name, value in file_params().items():
+            assert node.has_parameter(name), name
+            assert node.get_parameter(name).value == value, name
+    finally:
+        node.destroy_node()
+
+
+def test_bad_override_raises_before_any_publisher(context: Context) -> None:
+    with pytest.raises(ConfigError, match=r"parameter lag_time_constant = -1\.0 is out of range"):
+        BrakeControllerNode(
+            context=context,
+            parameter_overrides=[rclpy.parameter.Parameter("lag_time_constant", value=-1.0)],
+        )
