@@ -20,7 +20,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from rig_tools import contract, diagnostics
@@ -108,6 +108,11 @@ class Recorder(Node):
             self, "discovery_period_s", 1.0,
             "how often topics of unknown type are looked up in the graph [s]", low=0.05, high=60.0,
         )
+        self.history_depth = declare_int(
+            self, "history_depth", 5000,
+            "reader history per topic (messages the middleware holds while Python is busy); "
+            "reliability and durability follow the contract's QoS", low=1, high=1_000_000,
+        )
         self.max_queue = declare_int(
             self, "max_queue", 200_000, "messages waiting for the writer before it is an error",
             low=100, high=10_000_000,
@@ -171,7 +176,15 @@ class Recorder(Node):
     # --- subscriptions ----------------------------------------------------------------------
     def _subscribe(self, topic: str, msgtype: str) -> None:
         cls = contract.message_class(msgtype)
-        qos: QoSProfile = contract.TOPIC_QOS.get(topic, contract.COMMAND_QOS)
+        base: QoSProfile = contract.TOPIC_QOS.get(topic, contract.COMMAND_QOS)
+        # Same reliability and durability as the publisher, a deeper history: the middleware's
+        # receive thread keeps taking samples while the executor (GIL) is briefly busy.
+        qos = QoSProfile(
+            reliability=base.reliability,
+            durability=base.durability,
+            history=HistoryPolicy.KEEP_LAST,
+            depth=max(base.depth, self.history_depth),
+        )
         put = self.items.put
         counts = self.received
         clock = wall_clock_ns

@@ -3,6 +3,7 @@ that carries the state's stamp and sequence and a torque that is a fixed functio
 
 from __future__ import annotations
 
+import json
 import signal
 import sys
 import threading
@@ -20,6 +21,7 @@ import tools_frames as frames
 
 
 def main() -> int:
+    log = Path(sys.argv[1]) if len(sys.argv) > 1 else None
     from rclpy.experimental import EventsExecutor
 
     from rig_msgs.msg import BrakeCommand, RigState
@@ -31,6 +33,7 @@ def main() -> int:
         signal.signal(sig, lambda *_: stop.set())
     node = Node("tools_echo_controller")
     pub = node.create_publisher(BrakeCommand, contract.BRAKE_COMMAND, contract.COMMAND_QOS)
+    published = [0]
 
     def on_state(state: Any) -> None:
         t0 = time.perf_counter_ns()
@@ -41,14 +44,25 @@ def main() -> int:
         cmd.header.stamp = state.header.stamp
         cmd.compute_time_ns = time.perf_counter_ns() - t0
         pub.publish(cmd)
+        published[0] += 1
 
     node.create_subscription(RigState, contract.RIG_STATE, on_state, contract.STREAM_QOS)
+    matched = [False]
+
+    def report_match() -> None:
+        if not matched[0] and pub.get_subscription_count() > 0:
+            matched[0] = True
+            print(f"command publisher matched {pub.get_subscription_count()}", flush=True)
+
+    node.create_timer(0.05, report_match)
     executor = EventsExecutor()
     executor.add_node(node)
     try:
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
     finally:
+        if log is not None:
+            log.write_text(json.dumps({"published": published[0]}))
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
