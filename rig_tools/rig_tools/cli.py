@@ -262,13 +262,14 @@ def cmd_up(
         observer = RunObserver(scenario_spec)
         try:
             for node in suite.SUITE:
-                procs.start_node(
+                proc = procs.start_node(
                     node.package,
                     node.executable,
                     name=node.key,
                     params_files=[params_file],
                     parameters=overrides.get(node.key, {}),
                 )
+                print(f"rig up: started {node.key} (pid {proc.pid})", flush=True)
                 if node is suite.CONTROLLER:
                     # The plant starts last, once every observer listens to its state.
                     observer.wait_for_listeners(len(suite.SUITE) - 1, timeout=startup_timeout)
