@@ -20,7 +20,7 @@ brake_controller:
 
 timing_monitor:
   ros__parameters:
-    report_period: 1.0            # [s] /diagnostics and /rig/timing_summary
+    report_period_s: 1.0          # [s] /diagnostics and /rig/timing_summary
 
 recorder:
   ros__parameters:

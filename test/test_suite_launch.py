@@ -1,0 +1,76 @@
+"""The launch file and `rig up` start the same installed nodes, with parameters they declare."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from rcl_interfaces.srv import ListParameters
+from rig_tools.launcher import executable_path, node_argv
+
+from rig_tools import suite
+
+pytestmark = pytest.mark.system
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH_FILE = ROOT / "rig_tools" / "launch" / "rig_suite.launch.py"
+
+
+def test_launch_file_builds_its_nodes_from_the_suite_list() -> None:
+    tree = ast.parse(LAUNCH_FILE.read_text())
+    imported = {
+        alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ImportFrom) and node.module == "rig_tools.suite"
+        for alias in node.names
+    }
+    assert {"SUITE", "node_overrides", "suite_params_file"} <= imported
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    node_calls = [c for c in calls if isinstance(c.func, ast.Name) and c.func.id == "Node"]
+    assert len(node_calls) == 1, "one Node(...) per suite entry, in a comprehension over SUITE"
+    keywords = {k.arg: ast.unparse(k.value) for k in node_calls[0].keywords}
+    assert keywords["package"] == "node.package"
+    assert keywords["executable"] == "node.executable"
+    assert keywords["name"] == "node.node_name"
+    installed = Path(suite.suite_params_file()).parents[1] / "launch" / LAUNCH_FILE.name
+    assert installed.read_text() == LAUNCH_FILE.read_text(), "the installed launch file is stale"
+
+
+def test_every_suite_node_is_installed_and_has_a_parameter_section() -> None:
+    params = yaml.safe_load(suite.suite_params_file().read_text())
+    for node in suite.SUITE:
+        assert executable_path(node.package, node.executable).is_file()
+        assert "ros__parameters" in params[node.node_name], node.node_name
+    assert set(params) == {node.node_name for node in suite.SUITE}
+
+
+def test_nodes_declare_every_parameter_the_suite_sets(
+    processes: Any, ros: Any, tmp_path: Path
+) -> None:
+    overrides = suite.node_overrides(
+        scenario="braking", mode="realtime", variant="realtime", duration=1.0, run_dir=tmp_path
+    )
+    params = yaml.safe_load(suite.suite_params_file().read_text())
+    for node in suite.SUITE:
+        # With the run's overrides, as rig up starts them (outputs land in tmp_path).
+        processes.start(
+            node_argv(
+                node.package,
+                node.executable,
+                params_files=[suite.suite_params_file()],
+                parameters=overrides.get(node.key, {}),
+            ),
+            name=node.key,
+        )
+    probe = ros.node("suite_probe")
+    for node in suite.SUITE:
+        client = probe.create_client(ListParameters, f"/{node.node_name}/list_parameters")
+        assert ros.spin_until(client.service_is_ready, timeout=60.0), node.node_name
+        future = client.call_async(ListParameters.Request())
+        assert ros.spin_until(future.done, timeout=10.0), node.node_name
+        declared = set(future.result().result.names)
+        wanted = set(overrides.get(node.key, {})) | set(params[node.node_name]["ros__parameters"])
+        assert wanted <= declared, f"{node.node_name} does not declare {sorted(wanted - declared)}"
