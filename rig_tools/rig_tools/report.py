@@ -216,11 +216,24 @@ def write_report(data: RunData, output_dir: Path) -> list[Path]:
 
     # Compute time per output step with its budget (Fig. 18d).
     fig, ax = plt.subplots(figsize=(8, 3.6))
+    budget_ms = data.period_ns / 1e6
     if data.compute_ns.size:
-        ax.plot(data.t_timing, data.compute_ns / 1e6, lw=0.6, label="compute time per frame")
-    ax.axhline(data.period_ns / 1e6, color="r", lw=1.2, label="budget (1 output step)")
-    ax.set(xlabel="time [s]", ylabel="time [ms]", title=PLOTS["compute_time"])
-    ax.set_ylim(bottom=0)
+        ms = data.compute_ns / 1e6
+        ax.plot(data.t_timing, ms, lw=0.6, label="compute time per frame")
+        # Scale to the bulk of the frames, not to one start-up outlier; say what is cut off.
+        top = max(2.0 * budget_ms, 1.2 * float(np.percentile(ms, 99.9)))
+        ax.set_ylim(0, top)
+        above = int(np.count_nonzero(ms > top))
+        if above:
+            ax.set_title(
+                f"{PLOTS['compute_time']} ({above} frames above {top:.2f} ms, "
+                f"max {ms.max():.1f} ms)",
+                fontsize=10,
+            )
+    ax.axhline(budget_ms, color="r", lw=1.2, label="budget (1 output step)")
+    ax.set(xlabel="time [s]", ylabel="time [ms]")
+    if not ax.get_title():
+        ax.set_title(PLOTS["compute_time"])
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     save(fig, "compute_time")
@@ -242,7 +255,6 @@ def write_report(data: RunData, output_dir: Path) -> list[Path]:
 
     # Timing histogram and deadline misses.
     fig, (ax_c, ax_l) = plt.subplots(1, 2, figsize=(10, 3.6))
-    budget_ms = data.period_ns / 1e6
     if data.compute_ns.size:
         ax_c.hist(data.compute_ns / 1e6, bins=80, color="C0")
     ax_c.axvline(budget_ms, color="r", label="budget")
