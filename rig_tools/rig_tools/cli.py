@@ -176,7 +176,11 @@ def cmd_replay(
     for rule in remap:
         if ":=" not in rule:
             raise CliError(f"--remap {rule!r} is not of the form /from:=/to")
-    parameters: dict[str, object] = {"bag": str(bag.resolve()), "rate": rate, "start_offset": start}
+    parameters: dict[str, object] = {
+        "bag": str(bag.resolve()),
+        "rate": rate,
+        "start_offset_s": start,
+    }
     parameters["publish_clock"] = clock
     if topics:
         parameters["topics"] = "[" + ",".join(topics) + "]"
