@@ -35,6 +35,7 @@ def main() -> int:
     parser.add_argument("--stall-for", type=float, default=0.0)
     parser.add_argument("--wait-subscribers", type=int, default=0)
     parser.add_argument("--wait-state-subscribers", type=int, default=0)
+    parser.add_argument("--wait-joint-subscribers", type=int, default=0)
     parser.add_argument("--log", type=Path, default=None)
     opts = parser.parse_args()
 
@@ -60,12 +61,16 @@ def main() -> int:
     }
     counts = dict.fromkeys(pubs, 0)
     deadline_wait = time.monotonic() + 30.0
-    waiting = opts.wait_subscribers or opts.wait_state_subscribers
+    waiting = opts.wait_subscribers or opts.wait_state_subscribers or opts.wait_joint_subscribers
     while waiting and not stop.is_set() and time.monotonic() < deadline_wait:
         if all(
             pubs[t].get_subscription_count() >= opts.wait_subscribers
             for t in contract.PLANT_STREAM_TOPICS
-        ) and pubs[contract.RIG_STATE].get_subscription_count() >= opts.wait_state_subscribers:
+        ) and (
+            pubs[contract.RIG_STATE].get_subscription_count() >= opts.wait_state_subscribers
+            and pubs[contract.JOINT_STATES].get_subscription_count()
+            >= opts.wait_joint_subscribers
+        ):
             break
         time.sleep(0.05)
     time.sleep(0.3)  # let the matched readers finish their handshake
