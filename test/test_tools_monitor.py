@@ -1,0 +1,115 @@
+"""Timing monitor system tests: an injected stall is flagged within a second, a stopped plant
+goes STALE, the JSON summary at shutdown holds the run, bad thresholds are refused."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+NODES = Path(__file__).resolve().parent / "nodes"
+PUBLISHER = NODES / "tools_publisher.py"
+
+pytestmark = pytest.mark.system
+
+WARN, ERROR, STALE = 1, 2, 3
+
+
+def test_monitor_flags_a_stall_and_goes_stale_when_the_plant_stops(
+    processes: Any, ros: Any, tmp_path: Path
+) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from rig_msgs.msg import RigState
+    from rig_tools import contract, diagnostics
+
+    summary_path = tmp_path / "timing.json"
+    monitor = processes.start_node(
+        "rig_tools", "timing_monitor", ros_args=["-p", f"summary_path:={summary_path}"]
+    )
+    events: list[tuple[float, str, int, str]] = []
+    states: list[tuple[float, int]] = []
+
+    def on_diag(msg: Any) -> None:
+        now = time.monotonic()
+        for st in msg.status:
+            if st.name.startswith("timing_monitor: "):
+                name = st.name.removeprefix("timing_monitor: ")
+                events.append((now, name, diagnostics.level_of(st), st.message))
+
+    node = ros.node("monitor_probe")
+    node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diag, 100)
+    node.create_subscription(
+        RigState, contract.RIG_STATE,
+        lambda m: states.append((time.monotonic(), int(m.sequence))), contract.STREAM_QOS,
+    )
+    assert ros.spin_until(lambda: bool(events), 20.0), monitor.output()
+    assert all(level == STALE for _, _, level, _ in events), "STALE before any data"
+    log = tmp_path / "pub.json"
+    pub = processes.start(
+        [sys.executable, PUBLISHER, "--duration", "3.0", "--stall-at", "1.5",
+         "--stall-for", "0.4", "--wait-subscribers", "1", "--wait-state-subscribers", "2",
+         "--log", log],
+        name="publisher",
+    )
+    deadline = time.monotonic() + 40.0
+    while pub.alive() and time.monotonic() < deadline:
+        ros.spin_for(0.05)
+    assert pub.wait(1.0) == 0, pub.output()
+    ros.spin_for(3.0)  # stale timeout 1 s, then a report
+    assert monitor.stop() == 0, monitor.output()
+
+    # the stall as this process saw it: the longest gap between two states
+    gaps = [(b[0] - a[0], a[0]) for a, b in itertools.pairwise(states)]
+    gap, stall_start = max(gaps)
+    assert gap > 0.3, f"no stall seen: longest gap {gap:.3f} s"
+
+    def flags_stall(event: tuple[float, str, int, str]) -> bool:
+        _, name, level, message = event
+        found = re.search(r"max period ([0-9.]+) ms", message)
+        return (
+            name in ("sim_frame", "/rig/state")
+            and level in (WARN, ERROR)
+            and found is not None
+            and float(found.group(1)) >= 100.0
+        )
+
+    flagged = [e for e in events if flags_stall(e) and e[0] >= stall_start - 0.1]
+    assert flagged, f"the stall was never flagged; events: {events[-30:]}"
+    assert flagged[0][0] - stall_start <= 1.0, f"flagged {flagged[0][0] - stall_start:.3f} s late"
+
+    last_state = states[-1][0]
+    stale = [e for e in events if e[1] == "sim_frame" and e[2] == STALE and e[0] > last_state]
+    assert stale, "sim_frame did not go STALE after the plant stopped"
+    assert stale[0][0] - last_state <= 2.5
+    assert "no sample for" in stale[0][3]
+
+    summary = json.loads(summary_path.read_text())
+    published = json.loads(log.read_text())["counts"]
+    frame = summary["streams"]["sim_frame"]
+    assert frame["period_max_ns"] >= 0.4e9
+    assert frame["samples"] == published["/rig/step_timing"]
+    assert frame["samples_lost"] == 0 and frame["resets"] == 0
+    assert summary["streams"]["/rig/state"]["samples"] == published["/rig/state"]
+    assert summary["streams"]["/rig/joint_states"]["samples_lost"] == 0
+    assert summary["streams"]["controller"]["samples"] == 0  # no controller ran
+    assert summary["real_time_factor"]["run"] is not None
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["-p", "period_warn_ms:=60.0", "-p", "period_error_ms:=50.0"], "period_warn"),
+        (["-p", "frame_period_ms:=0.0"], "frame_period_ms = 0.0 is out of range"),
+    ],
+)
+def test_monitor_refuses_bad_parameters(processes: Any, args: list[str], message: str) -> None:
+    proc = processes.start_node("rig_tools", "timing_monitor", ros_args=args)
+    assert proc.wait(20.0) == 2, proc.output()
+    assert message in proc.output()
