@@ -99,7 +99,7 @@ FAULT_DISPLACEMENT = 3
 FAULT_ROTATION = 4
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def body_kinematics(x, pmap, P6, V6):  # type: ignore[no-untyped-def]
     """Scatter the state into per-body 6-vectors of displacement P6 and velocity V6."""
     nb = pmap.shape[0]
@@ -114,41 +114,47 @@ def body_kinematics(x, pmap, P6, V6):  # type: ignore[no-untyped-def]
                 V6[b, g] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def _point_motion(P6, V6, b, p, out):  # type: ignore[no-untyped-def]
-    """Displacement (out[0:3]) and velocity (out[3:6]) of the point at offset p on body b."""
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _point_disp_vel(P6, V6, b, pts, e, out):  # type: ignore[no-untyped-def]
+    """Displacement out[0:3] and velocity out[3:6] of point pts[e] (offset) on body b."""
     if b < 0:
         for k in range(6):
             out[k] = 0.0
         return
+    px = pts[e, 0]
+    py = pts[e, 1]
+    pz = pts[e, 2]
     tx = P6[b, 3]
     ty = P6[b, 4]
     tz = P6[b, 5]
     wx = V6[b, 3]
     wy = V6[b, 4]
     wz = V6[b, 5]
-    out[0] = P6[b, 0] + ty * p[2] - tz * p[1]
-    out[1] = P6[b, 1] + tz * p[0] - tx * p[2]
-    out[2] = P6[b, 2] + tx * p[1] - ty * p[0]
-    out[3] = V6[b, 0] + wy * p[2] - wz * p[1]
-    out[4] = V6[b, 1] + wz * p[0] - wx * p[2]
-    out[5] = V6[b, 2] + wx * p[1] - wy * p[0]
+    out[0] = P6[b, 0] + ty * pz - tz * py
+    out[1] = P6[b, 1] + tz * px - tx * pz
+    out[2] = P6[b, 2] + tx * py - ty * px
+    out[3] = V6[b, 0] + wy * pz - wz * py
+    out[4] = V6[b, 1] + wz * px - wx * pz
+    out[5] = V6[b, 2] + wx * py - wy * px
 
 
-@njit(cache=True, error_model="numpy")
-def _apply(F6, b, p, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
-    """Add sign * (force at offset p) to body b's generalized force."""
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _apply_at(F6, b, pts, e, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
+    """Add sign * (force at offset pts[e]) to body b's generalized force."""
     if b < 0:
         return
+    px = pts[e, 0]
+    py = pts[e, 1]
+    pz = pts[e, 2]
     F6[b, 0] += sign * fx
     F6[b, 1] += sign * fy
     F6[b, 2] += sign * fz
-    F6[b, 3] += sign * (p[1] * fz - p[2] * fy)
-    F6[b, 4] += sign * (p[2] * fx - p[0] * fz)
-    F6[b, 5] += sign * (p[0] * fy - p[1] * fx)
+    F6[b, 3] += sign * (py * fz - pz * fy)
+    F6[b, 4] += sign * (pz * fx - px * fz)
+    F6[b, 5] += sign * (px * fy - py * fx)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def coupling_forces(  # type: ignore[no-untyped-def]
     P6,
     V6,
@@ -176,13 +182,13 @@ def coupling_forces(  # type: ignore[no-untyped-def]
     for e in range(bu_ab.shape[0]):
         a = bu_ab[e, 0]
         b = bu_ab[e, 1]
-        _point_motion(P6, V6, a, bu_pa[e], ma)
-        _point_motion(P6, V6, b, bu_pb[e], mb)
+        _point_disp_vel(P6, V6, a, bu_pa, e, ma)
+        _point_disp_vel(P6, V6, b, bu_pb, e, mb)
         fx = bu_f0[e, 0] + bu_k[e, 0] * (mb[0] - ma[0]) + bu_c[e, 0] * (mb[3] - ma[3])
         fy = bu_f0[e, 1] + bu_k[e, 1] * (mb[1] - ma[1]) + bu_c[e, 1] * (mb[4] - ma[4])
         fz = bu_f0[e, 2] + bu_k[e, 2] * (mb[2] - ma[2]) + bu_c[e, 2] * (mb[5] - ma[5])
-        _apply(F6, a, bu_pa[e], fx, fy, fz, 1.0)
-        _apply(F6, b, bu_pb[e], fx, fy, fz, -1.0)
+        _apply_at(F6, a, bu_pa, e, fx, fy, fz, 1.0)
+        _apply_at(F6, b, bu_pb, e, fx, fy, fz, -1.0)
         for g in range(3):
             kr = bu_k[e, 3 + g]
             cr = bu_c[e, 3 + g]
@@ -199,8 +205,8 @@ def coupling_forces(  # type: ignore[no-untyped-def]
     for e in range(bs_ab.shape[0]):
         a = bs_ab[e, 0]
         b = bs_ab[e, 1]
-        _point_motion(P6, V6, a, bs_pa[e], ma)
-        _point_motion(P6, V6, b, bs_pb[e], mb)
+        _point_disp_vel(P6, V6, a, bs_pa, e, ma)
+        _point_disp_vel(P6, V6, b, bs_pb, e, mb)
         ax = bs_axis[e]
         d = mb[ax] - ma[ax]
         gap = bs_gap[e]
@@ -213,13 +219,13 @@ def coupling_forces(  # type: ignore[no-untyped-def]
             fx = f if ax == 0 else 0.0
             fy = f if ax == 1 else 0.0
             fz = f if ax == 2 else 0.0
-            _apply(F6, a, bs_pa[e], fx, fy, fz, 1.0)
-            _apply(F6, b, bs_pb[e], fx, fy, fz, -1.0)
+            _apply_at(F6, a, bs_pa, e, fx, fy, fz, 1.0)
+            _apply_at(F6, b, bs_pb, e, fx, fy, fz, -1.0)
     for e in range(we_ab.shape[0]):
         a = we_ab[e, 0]
         b = we_ab[e, 1]
-        _point_motion(P6, V6, a, we_pa[e], ma)
-        _point_motion(P6, V6, b, we_pb[e], mb)
+        _point_disp_vel(P6, V6, a, we_pa, e, ma)
+        _point_disp_vel(P6, V6, b, we_pb, e, mb)
         fs = we_prm[e, 0] + we_prm[e, 1] * (mb[2] - ma[2])
         fs = max(fs, 0.0)
         normal = fs / we_prm[e, 2]
@@ -227,11 +233,11 @@ def coupling_forces(  # type: ignore[no-untyped-def]
         dvz = mb[5] - ma[5]
         veps = we_prm[e, 4]
         scale = we_prm[e, 3] * normal / math.sqrt(dvy * dvy + dvz * dvz + veps * veps)
-        _apply(F6, a, we_pa[e], 0.0, scale * dvy, fs + scale * dvz, 1.0)
-        _apply(F6, b, we_pb[e], 0.0, scale * dvy, fs + scale * dvz, -1.0)
+        _apply_at(F6, a, we_pa, e, 0.0, scale * dvy, fs + scale * dvz, 1.0)
+        _apply_at(F6, b, we_pb, e, 0.0, scale * dvy, fs + scale * dvz, -1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _fill_ws(P6, V6, x, w, ws):  # type: ignore[no-untyped-def]
     b = 4 + w
     ws[ck.WS_Y] = P6[b, 1]
@@ -246,7 +252,7 @@ def _fill_ws(P6, V6, x, w, ws):  # type: ignore[no-untyped-def]
     ws[ck.WS_SPIN] = x[SPIN0 + w]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def contact_forces(  # type: ignore[no-untyped-def]
     x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux
 ):
@@ -283,7 +289,7 @@ def contact_forces(  # type: ignore[no-untyped-def]
             aux[A_MY + w] += cload[k, ck.L_MY]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux):  # type: ignore[no-untyped-def]
     """Mass and constraint phase: state derivative from the generalized forces."""
     g = mp[M_G]
@@ -336,7 +342,7 @@ def accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux):  # type: 
         xd[ROLLER0 + k] = (troll[k] + t_drive - mp[M_C_ROLLER] * om) / mp[M_I_ROLLER]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rhs(  # type: ignore[no-untyped-def]
     x,
     xd,
@@ -425,7 +431,7 @@ def rhs(  # type: ignore[no-untyped-def]
         tacc[PH_MASS] += mono_ns() - t0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _wheelset_block_acc(  # type: ignore[no-untyped-def]
     w,
     x,
@@ -467,7 +473,7 @@ def _wheelset_block_acc(  # type: ignore[no-untyped-def]
         acc[8 + s] = tr / mp[M_I_ROLLER]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def fast_jacobian(  # type: ignore[no-untyped-def]
     x,
     xp,
@@ -536,7 +542,7 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
             jac[w, 9, 9] -= mp[M_KP] / mp[M_I_ROLLER]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def lu_factor_blocks(jac, gamma_h, lu, piv):  # type: ignore[no-untyped-def]
     """LU factors (partial pivoting) of W = I - gamma_h * J for each block."""
     n = N_FAST
@@ -565,7 +571,7 @@ def lu_factor_blocks(jac, gamma_h, lu, piv):  # type: ignore[no-untyped-def]
                     lu[w, r, k] -= f * lu[w, c, k]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def solve_blocks(vec, fidx, lu, piv, tmp):  # type: ignore[no-untyped-def]
     """In place: vec[fidx[w]] <- W_w^-1 vec[fidx[w]] for both wheelset blocks."""
     n = N_FAST
@@ -592,7 +598,7 @@ def solve_blocks(vec, fidx, lu, piv, tmp):  # type: ignore[no-untyped-def]
             vec[fidx[w, j]] = tmp[j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def spectral_radius(jac, vec, tmp):  # type: ignore[no-untyped-def]
     """Spectral radius estimate over the blocks: Gelfand's formula rho = lim ||J^m v||^(1/m).
 
@@ -634,7 +640,7 @@ def spectral_radius(jac, vec, tmp):  # type: ignore[no-untyped-def]
     return rho
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
     """Fault code of state x (FAULT_*); qkind[i] = 0 translation, 1 rotation."""
     for i in range(x.shape[0]):
@@ -655,7 +661,7 @@ def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
     return FAULT_NONE
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def frame_step(  # type: ignore[no-untyped-def]
     method,
     x,
@@ -1063,7 +1069,7 @@ WS_SUM_ADH = 3
 WS_SUM_NUX = 4
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def wheel_summary(ccont, out):  # type: ignore[no-untyped-def]
     """Per-wheel sums over contact points: out[k, WS_SUM_*]."""
     for k in range(4):
@@ -1085,7 +1091,7 @@ def wheel_summary(ccont, out):  # type: ignore[no-untyped-def]
         out[k, WS_SUM_NUX] = nux
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def run_frames(  # type: ignore[no-untyped-def]
     method,
     x,
