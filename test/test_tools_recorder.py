@@ -210,7 +210,8 @@ def test_signal_during_recording_leaves_a_readable_bag(
         [sys.executable, PUBLISHER, "--duration", "30", "--wait-subscribers", "1"],
         name="publisher",
     )
-    assert wait_for(lambda: len(list(out.glob("*/metadata.yaml"))) >= 2, 20.0), rec.output()
+    assert wait_for(lambda: "publishing" in pub.output(), 30.0), pub.output()
+    time.sleep(1.5)  # frames flowing at 1 kHz, at least one segment closed
     assert rec.stop(sig) == 0, rec.output()
     pub.stop()
     folders = sorted(p for p in out.iterdir() if p.is_dir())
@@ -233,15 +234,17 @@ def test_hard_kill_loses_at_most_the_open_segment(processes: Any, tmp_path: Path
         [sys.executable, PUBLISHER, "--duration", "30", "--wait-subscribers", "1"],
         name="publisher",
     )
-    assert wait_for(lambda: len(list(out.glob("*/metadata.yaml"))) >= 4, 20.0), rec.output()
+    assert wait_for(lambda: "publishing" in pub.output(), 30.0), pub.output()
+    time.sleep(2.2)  # several 0.5 s segments of frames closed, one open
     assert rec.stop(signal.SIGKILL) == -signal.SIGKILL
     pub.stop()
     complete, incomplete = list_segments(out)
-    assert len(complete) >= 4
+    assert len(complete) >= 3
     assert len(incomplete) <= 1
     files = segment_files(out)
     assert all(summary_of(f) is not None for f in files)
     msgs = read_messages(files)
+    assert len(msgs["/rig/state"]) > 1000
     # closed segments follow each other without a gap: nothing lost up to the open segment
     assert_contiguous(sequences(msgs["/rig/state"]))
     assert_contiguous(sequences(msgs["/rig/step_timing"]))

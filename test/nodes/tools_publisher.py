@@ -75,6 +75,7 @@ def main() -> int:
         time.sleep(0.05)
     time.sleep(0.3)  # let the matched readers finish their handshake
 
+    print("publishing", flush=True)
     period_ns = round(1e9 / opts.rate)
     start = time.monotonic_ns()
     next_deadline = start + period_ns
