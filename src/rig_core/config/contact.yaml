@@ -26,7 +26,7 @@ profile:
   tread_slope: 0.05       # 1:20 cone at the tape circle (nominal freight tread slope)
   tread_radius: 0.120     # hollow-worn tread arc, 480 mm full scale (estimate)
   field_u: -0.005         # the tread arc ends 5 mm on the field side; straight line beyond
-  root_u: 0.0068          # start of the flange root arc; sets flange contact at y = 3.55 mm
+  root_u: 0.006458  # [CAL] calibrated by rig_core.validation.calibrate on 2026-12-13 against max front wheelset lateral 3.5 mm under 850 N (achieved 3.5); search range [0.004, 0.0075]
                           # (just beyond the paper's 3.5 mm under 850 N; to be calibrated)
   root_radius: 0.004      # 16 mm full scale
   flank_angle: 70.0       # degrees, typical freight flange angle
@@ -75,17 +75,17 @@ friction_sets:
     k_A: 1.0
     k_S: 1.0
   rig_dry:
-    source: "FIRST ESTIMATE, NOT FITTED: chosen so that the single-point model gives an adhesion coefficient of about 0.19 at slip 0.1 and 1.54 m/s (paper's braking case, dry, Fig. 18). To be calibrated against rig measurements."
-    fitted: false
-    mu0: 0.202
+    source: "[CAL] calibrated by rig_core.validation.calibrate on 2026-12-13 against closed-loop braking adhesion 0.19 (achieved 0.19); search range [0.1, 0.55]; A, B, k_A, k_S: Polach 2005 shape"
+    fitted: true
+    mu0: 0.2020
     A: 0.40
     B: 0.60
     k_A: 1.00
     k_S: 0.40
   rig_wet:
-    source: "FIRST ESTIMATE, NOT FITTED: chosen so that the single-point model gives an adhesion coefficient of about 0.11 at slip 0.2 and 1.54 m/s (paper's braking case, wet, Fig. 18). To be calibrated against rig measurements."
-    fitted: false
-    mu0: 0.116
+    source: "[CAL] calibrated by rig_core.validation.calibrate on 2026-12-13 against closed-loop braking adhesion 0.11 (achieved 0.11); search range [0.05, 0.3]; A, B, k_A, k_S: Polach 2005 shape"
+    fitted: true
+    mu0: 0.1151
     A: 0.40
     B: 0.20
     k_A: 0.30

@@ -1,0 +1,297 @@
+"""Calibration of the unknown rig parameters against the paper's results.
+
+``python -m rig_core.validation.calibrate [--dry-run]`` fits, in this order (each a bounded
+one-dimensional root search, Brent's method via :func:`scipy.optimize.brentq`, over the
+documented plausible range; two outer passes because the fits interact weakly):
+
+1. friction sets ``rig_wet`` / ``rig_dry`` (contact.yaml), their ``mu0`` only (the Polach
+   shape parameters A, B, k_A, k_S stay those of Polach's wet / dry sets; one adhesion level
+   per condition cannot identify more): closed-loop braking case on the real-time model,
+   mean adhesion 1-4 s (wet) = 0.11 and 5-8 s (dry) = 0.19 ([P] Sec. 5.2.3).
+   Ranges: wet mu0 in [0.05, 0.30] (up to Polach's wet set), dry mu0 in [0.10, 0.55] (up to
+   Polach's dry set).
+2. ``car_bolster.spring_kx`` (rig_parameters.yaml): the longitudinal stiffness of each of the
+   two car body - bolster coil springs, which with their semi-spacing gives the bogie's yaw
+   restraint (2 k_x s^2), the parameter the hunting mode depends on most (a sensitivity scan
+   of the other suspension entries moved the linear critical speed by < 2 km/h per factor 3):
+   self-excited hunting onset 5.5 s at 67 km/h from a 1 um imperfection ([P] Sec. 3.3; see
+   :func:`fit_spring_kx` for why not the run-down critical speed). Range
+   [1e4, 1e6] N/m per spring (bogie yaw stiffness 0.2 - 20 kN m/rad at 1:4, 0.2 - 20 MN m/rad
+   full scale: from a soft coil-spring shear up to a friction-restrained freight bogie pivot
+   in linear equivalent).
+3. ``profile.root_u`` (contact.yaml): where the flange root starts on the wheel profile, i.e.
+   the lateral displacement at which flange contact begins: maximum front wheelset lateral
+   displacement under 850 N = 3.5 mm ([P] Sec. 3.3). Range [4.0, 7.5] mm (flange contact
+   between about 1.9 and 4.6 mm of wheelset displacement).
+
+The fitted values are written back into the YAML files with their search range and provenance
+("calibrated by rig_core.validation.calibrate on <date> against <target>").
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime as _dt
+import math
+import re
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from scipy.optimize import brentq
+
+from rig_core.contact import ContactModel, load_contact_config
+from rig_core.contact import kernels as ck
+from rig_core.contact.model import DEFAULT_CONFIG_PATH as CONTACT_YAML
+from rig_core.model import RigModel, load_parameters, load_scenario
+from rig_core.model.parameters import RigParameters, default_parameter_path
+from rig_core.validation import runs as R
+from rig_core.validation.report import (
+    PAPER_ADHESION_DRY,
+    PAPER_ADHESION_WET,
+    PAPER_CRITICAL_SPEED_KMH,
+    PAPER_LATERAL_FRONT_MM,
+    PAPER_ONSET_67_S,
+)
+
+RANGE_MU0_WET = (0.05, 0.30)
+RANGE_MU0_DRY = (0.10, 0.55)
+RANGE_SPRING_KX = (1.0e4, 1.0e6)  # N/m
+RANGE_ROOT_U = (0.0040, 0.0075)  # m
+
+
+@dataclass
+class Fit:
+    """One fitted value with its range, target and achieved figure."""
+
+    name: str
+    value: float
+    lo: float
+    hi: float
+    target: str
+    achieved: float
+    evaluations: int
+
+
+def _contact(root_u: float, n_points: int) -> ContactModel:
+    cfg = load_contact_config()
+    prof = dict(cfg.profile)
+    prof["root_u"] = root_u
+    return ContactModel.from_config(
+        config=dataclasses.replace(cfg, profile=prof),
+        n_points=1 if n_points == 1 else 3,
+    )
+
+
+def _bracketed(
+    f: Callable[[float], float], lo: float, hi: float, *, xtol: float, log: bool = False
+) -> tuple[float, int]:
+    """Root of f in [lo, hi] (Brent); the nearer bound if f has one sign on the range."""
+    calls = [0]
+
+    def g(u: float) -> float:
+        calls[0] += 1
+        return f(10.0**u if log else u)
+
+    a, b = (math.log10(lo), math.log10(hi)) if log else (lo, hi)
+    fa, fb = g(a), g(b)
+    if fa * fb > 0.0:
+        x = a if abs(fa) < abs(fb) else b
+        return (10.0**x if log else x), calls[0]
+    x = brentq(g, a, b, xtol=xtol, maxiter=30)
+    return (10.0**x if log else x), calls[0]
+
+
+def fit_friction(params: RigParameters, log: Callable[[str], None]) -> list[Fit]:
+    """mu0 of rig_wet and rig_dry against the closed-loop adhesion levels."""
+    sc = load_scenario("braking")
+    model = RigModel(params=params, variant="realtime", scenario=sc)
+    cm_names = model.friction_set_names
+    base = {n: float(model._contact.model.params[cm_names.index(n), ck.P_MU0])  # noqa: SLF001
+            for n in ("rig_wet", "rig_dry")}
+    mu = dict(base)
+    fits = []
+    for name, target, rng, attr in (
+        ("rig_wet", PAPER_ADHESION_WET, RANGE_MU0_WET, "adhesion_wet"),
+        ("rig_dry", PAPER_ADHESION_DRY, RANGE_MU0_DRY, "adhesion_dry"),
+    ):
+
+        def f(m0: float, name: str = name, target: float = target, attr: str = attr) -> float:
+            model.set_friction_parameter(name, ck.P_MU0, m0)
+            adh = float(getattr(R.braking(variant="realtime", model=model), attr))
+            log(f"  {name} mu0 {m0:.4f} -> adhesion {adh:.4f}")
+            return adh - target
+
+        m0, n = _bracketed(f, *rng, xtol=2e-4)
+        model.set_friction_parameter(name, ck.P_MU0, m0)
+        mu[name] = m0
+        fits.append(Fit(f"{name}.mu0", m0, *rng, f"closed-loop braking adhesion {target}",
+                        f(m0) + target, n + 1))
+    return fits
+
+
+def _rundown_speed(params: RigParameters, contact: ContactModel) -> float:
+    """Run-down critical speed of the real-time model [km/h] (reported, not fitted)."""
+    sc = R.rundown_scenario()
+    m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
+    tr = R.run(sc, variant="realtime", model=m)
+    v, a = R.critical_speed(tr)
+    if math.isnan(v):
+        return 67.0 if (math.isnan(a) or a < R.HUNT_MM) else float(tr.speed[-1] * 3.6)
+    return v
+
+
+ONSET_RUN_S = 12.0
+
+
+def _onset(params: RigParameters, contact: ContactModel) -> float:
+    sc = R.validation_scenario("validation_67_undisturbed", duration=ONSET_RUN_S)
+    m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
+    t = R.onset_time(R.run(sc, variant="realtime", model=m, initial_lateral=R.IMPERFECTION))
+    return ONSET_RUN_S if math.isnan(t) else t
+
+
+def fit_spring_kx(params: RigParameters, contact: ContactModel, log: Callable[[str], None]) -> Fit:
+    """car_bolster.spring_kx against the self-excited hunting onset at 67 km/h (5.5 s).
+
+    Why not the run-down critical speed: the model's hunting has no hysteresis (its run-down
+    critical speed equals its linear critical speed within a few km/h), so fitting the
+    run-down to 31 km/h makes the model hunt at 35 km/h and under the 850 N forces,
+    contradicting four other paper results; the onset time constrains the growth rate at
+    67 km/h and so puts the linear critical speed between 54.6 and 67 km/h as the paper's
+    constant-speed runs require. The run-down figure is reported, not fitted.
+    """
+
+    def f(kx: float) -> float:
+        t = _onset(params.replace(car_bolster__spring_kx=kx), contact)
+        log(f"  car_bolster.spring_kx {kx:.4g} -> onset at 67 km/h {t:.2f} s")
+        return t - PAPER_ONSET_67_S
+
+    kx, n = _bracketed(f, *RANGE_SPRING_KX, xtol=0.002, log=True)
+    t = f(kx) + PAPER_ONSET_67_S
+    return Fit("car_bolster.spring_kx", kx, *RANGE_SPRING_KX,
+               f"self-excited hunting onset {PAPER_ONSET_67_S} s at 67 km/h (real-time model, "
+               f"1 um imperfection)", t, n + 1)
+
+
+def _max_front(params: RigParameters, contact: ContactModel) -> float:
+    best = 0.0
+    for case in ("both", "front"):
+        sc = R.lateral_scenario(case)
+        m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
+        best = max(best, R.max_lateral(R.run(sc, variant="realtime", model=m))[0])
+    return best
+
+
+def fit_root_u(params: RigParameters, log: Callable[[str], None]) -> Fit:
+    """profile.root_u against the maximum front wheelset displacement under 850 N."""
+
+    def f(u: float) -> float:
+        y = _max_front(params, _contact(u, 1))
+        log(f"  profile.root_u {u * 1e3:.3f} mm -> max front lateral {y:.3f} mm")
+        return y - PAPER_LATERAL_FRONT_MM
+
+    u, n = _bracketed(f, *RANGE_ROOT_U, xtol=2e-6)
+    y = f(u) + PAPER_LATERAL_FRONT_MM
+    return Fit("profile.root_u", u, *RANGE_ROOT_U,
+               f"max front wheelset lateral {PAPER_LATERAL_FRONT_MM} mm under 850 N", y, n + 1)
+
+
+# ------------------------------------------------------------------ writing the YAML files
+def _provenance(fit: Fit, date: str) -> str:
+    return (
+        f"[CAL] calibrated by rig_core.validation.calibrate on {date} against {fit.target} "
+        f"(achieved {fit.achieved:.4g}); search range [{fit.lo:.4g}, {fit.hi:.4g}]"
+    )
+
+
+def write_parameter_fit(fit: Fit, date: str, path: Path | None = None) -> None:
+    """Replace value and source of car_bolster.spring_kx in rig_parameters.yaml."""
+    p = path if path is not None else default_parameter_path()
+    text = p.read_text(encoding="utf-8")
+    key = fit.name.split(".")[-1]
+    pat = re.compile(rf"^(  {key}: )\{{value: [^,]+, unit: ([^,]+), source: \"[^\"]*\"\}}$", re.M)
+    new, n = pat.subn(
+        lambda m: f'{m.group(1)}{{value: {fit.value:.4g}, unit: {m.group(2)}, '
+        f'source: "{_provenance(fit, date)}"}}',
+        text,
+    )
+    if n != 1:
+        raise RuntimeError(f"{p}: expected one entry {key}, found {n}")
+    p.write_text(new, encoding="utf-8")
+
+
+def write_contact_fits(fits: list[Fit], date: str, path: Path | None = None) -> None:
+    """Replace mu0 (and source, fitted) of the rig sets and profile.root_u in contact.yaml."""
+    p = Path(path) if path is not None else Path(CONTACT_YAML)
+    lines = p.read_text(encoding="utf-8").split("\n")
+    by = {f.name: f for f in fits}
+    section = ""
+    out = []
+    for line in lines:
+        m = re.match(r"^  (rig_wet|rig_dry):\s*$", line)
+        if m:
+            section = m.group(1)
+        elif re.match(r"^  \S", line) or re.match(r"^\S", line):
+            section = ""
+        f = by.get(f"{section}.mu0") if section else None
+        if f is not None and re.match(r"^    source:", line):
+            line = f'    source: "{_provenance(f, date)}; A, B, k_A, k_S: Polach 2005 shape"'
+        elif f is not None and re.match(r"^    fitted:", line):
+            line = "    fitted: true"
+        elif f is not None and re.match(r"^    mu0:", line):
+            line = f"    mu0: {f.value:.4f}"
+        if "profile.root_u" in by and re.match(r"^  root_u:", line):
+            fr = by["profile.root_u"]
+            line = f"  root_u: {fr.value:.6f}  # {_provenance(fr, date)}"
+        out.append(line)
+    p.write_text("\n".join(out), encoding="utf-8")
+
+
+def calibrate(*, passes: int = 2, write: bool = True, log: Callable[[str], None] = print) -> list[Fit]:
+    """Run the calibration; write the fitted values (unless ``write`` is False)."""
+    date = _dt.date.today().isoformat()
+    params = load_parameters()
+    t0 = time.perf_counter()
+    log("friction sets (closed-loop braking, real-time model)")
+    fits = fit_friction(params, log)
+    root_u = float(load_contact_config().profile["root_u"])
+    kx_fit = root_fit = None
+    for k in range(passes):
+        log(f"pass {k + 1}: car_bolster.spring_kx (run-down)")
+        kx_fit = fit_spring_kx(params, _contact(root_u, 1), log)
+        params = params.replace(car_bolster__spring_kx=kx_fit.value)
+        log(f"pass {k + 1}: profile.root_u (850 N lateral)")
+        root_fit = fit_root_u(params, log)
+        root_u = root_fit.value
+    assert kx_fit is not None and root_fit is not None
+    log(f"run-down critical speed (real-time, not fitted): "
+        f"{_rundown_speed(params, _contact(root_u, 1)):.1f} km/h")
+    fits += [kx_fit, root_fit]
+    log(f"calibration took {time.perf_counter() - t0:.0f} s")
+    for f in fits:
+        log(f"  {f.name} = {f.value:.5g} in [{f.lo:.4g}, {f.hi:.4g}] -> {f.achieved:.4g} "
+            f"({f.target}; {f.evaluations} evaluations)")
+    if write:
+        write_parameter_fit(kx_fit, date)
+        write_contact_fits(fits, date)
+        log("written: rig_parameters.yaml, contact.yaml")
+    return fits
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point."""
+    ap = argparse.ArgumentParser(prog="python -m rig_core.validation.calibrate", description=__doc__)
+    ap.add_argument("--dry-run", action="store_true", help="fit but do not write the YAML files")
+    ap.add_argument("--passes", type=int, default=2)
+    args = ap.parse_args(argv)
+    calibrate(passes=args.passes, write=not args.dry_run,
+              log=lambda s: print(s, file=sys.stderr, flush=True))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
