@@ -48,11 +48,10 @@ from rig_core.contact import kernels as ck
 from rig_core.contact.model import DEFAULT_CONFIG_PATH as CONTACT_YAML
 from rig_core.model import RigModel, load_parameters, load_scenario
 from rig_core.model.parameters import RigParameters, default_parameter_path
-from rig_core.validation import runs as R
+from rig_core.validation import runs as vr
 from rig_core.validation.report import (
     PAPER_ADHESION_DRY,
     PAPER_ADHESION_WET,
-    PAPER_CRITICAL_SPEED_KMH,
     PAPER_LATERAL_FRONT_MM,
     PAPER_ONSET_67_S,
 )
@@ -110,8 +109,10 @@ def fit_friction(params: RigParameters, log: Callable[[str], None]) -> list[Fit]
     sc = load_scenario("braking")
     model = RigModel(params=params, variant="realtime", scenario=sc)
     cm_names = model.friction_set_names
-    base = {n: float(model._contact.model.params[cm_names.index(n), ck.P_MU0])  # noqa: SLF001
-            for n in ("rig_wet", "rig_dry")}
+    base = {
+        n: float(model._contact.model.params[cm_names.index(n), ck.P_MU0])
+        for n in ("rig_wet", "rig_dry")
+    }
     mu = dict(base)
     fits = []
     for name, target, rng, attr in (
@@ -121,26 +122,34 @@ def fit_friction(params: RigParameters, log: Callable[[str], None]) -> list[Fit]
 
         def f(m0: float, name: str = name, target: float = target, attr: str = attr) -> float:
             model.set_friction_parameter(name, ck.P_MU0, m0)
-            adh = float(getattr(R.braking(variant="realtime", model=model), attr))
+            adh = float(getattr(vr.braking(variant="realtime", model=model), attr))
             log(f"  {name} mu0 {m0:.4f} -> adhesion {adh:.4f}")
             return adh - target
 
         m0, n = _bracketed(f, *rng, xtol=2e-4)
         model.set_friction_parameter(name, ck.P_MU0, m0)
         mu[name] = m0
-        fits.append(Fit(f"{name}.mu0", m0, *rng, f"closed-loop braking adhesion {target}",
-                        f(m0) + target, n + 1))
+        fits.append(
+            Fit(
+                f"{name}.mu0",
+                m0,
+                *rng,
+                f"closed-loop braking adhesion {target}",
+                f(m0) + target,
+                n + 1,
+            )
+        )
     return fits
 
 
 def _rundown_speed(params: RigParameters, contact: ContactModel) -> float:
     """Run-down critical speed of the real-time model [km/h] (reported, not fitted)."""
-    sc = R.rundown_scenario()
+    sc = vr.rundown_scenario()
     m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
-    tr = R.run(sc, variant="realtime", model=m)
-    v, a = R.critical_speed(tr)
+    tr = vr.run(sc, variant="realtime", model=m)
+    v, a = vr.critical_speed(tr)
     if math.isnan(v):
-        return 67.0 if (math.isnan(a) or a < R.HUNT_MM) else float(tr.speed[-1] * 3.6)
+        return 67.0 if (math.isnan(a) or a < vr.HUNT_MM) else float(tr.speed[-1] * 3.6)
     return v
 
 
@@ -148,9 +157,9 @@ ONSET_RUN_S = 12.0
 
 
 def _onset(params: RigParameters, contact: ContactModel) -> float:
-    sc = R.validation_scenario("validation_67_undisturbed", duration=ONSET_RUN_S)
+    sc = vr.validation_scenario("validation_67_undisturbed", duration=ONSET_RUN_S)
     m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
-    t = R.onset_time(R.run(sc, variant="realtime", model=m, initial_lateral=R.IMPERFECTION))
+    t = vr.onset_time(vr.run(sc, variant="realtime", model=m, initial_lateral=vr.IMPERFECTION))
     return ONSET_RUN_S if math.isnan(t) else t
 
 
@@ -172,17 +181,23 @@ def fit_spring_kx(params: RigParameters, contact: ContactModel, log: Callable[[s
 
     kx, n = _bracketed(f, *RANGE_SPRING_KX, xtol=0.002, log=True)
     t = f(kx) + PAPER_ONSET_67_S
-    return Fit("car_bolster.spring_kx", kx, *RANGE_SPRING_KX,
-               f"self-excited hunting onset {PAPER_ONSET_67_S} s at 67 km/h (real-time model, "
-               f"1 um imperfection)", t, n + 1)
+    return Fit(
+        "car_bolster.spring_kx",
+        kx,
+        *RANGE_SPRING_KX,
+        f"self-excited hunting onset {PAPER_ONSET_67_S} s at 67 km/h (real-time model, "
+        f"1 um imperfection)",
+        t,
+        n + 1,
+    )
 
 
 def _max_front(params: RigParameters, contact: ContactModel) -> float:
     best = 0.0
     for case in ("both", "front"):
-        sc = R.lateral_scenario(case)
+        sc = vr.lateral_scenario(case)
         m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
-        best = max(best, R.max_lateral(R.run(sc, variant="realtime", model=m))[0])
+        best = max(best, vr.max_lateral(vr.run(sc, variant="realtime", model=m))[0])
     return best
 
 
@@ -196,8 +211,14 @@ def fit_root_u(params: RigParameters, log: Callable[[str], None]) -> Fit:
 
     u, n = _bracketed(f, *RANGE_ROOT_U, xtol=2e-6)
     y = f(u) + PAPER_LATERAL_FRONT_MM
-    return Fit("profile.root_u", u, *RANGE_ROOT_U,
-               f"max front wheelset lateral {PAPER_LATERAL_FRONT_MM} mm under 850 N", y, n + 1)
+    return Fit(
+        "profile.root_u",
+        u,
+        *RANGE_ROOT_U,
+        f"max front wheelset lateral {PAPER_LATERAL_FRONT_MM} mm under 850 N",
+        y,
+        n + 1,
+    )
 
 
 # ------------------------------------------------------------------ writing the YAML files
@@ -215,8 +236,10 @@ def write_parameter_fit(fit: Fit, date: str, path: Path | None = None) -> None:
     key = fit.name.split(".")[-1]
     pat = re.compile(rf"^(  {key}: )\{{value: [^,]+, unit: ([^,]+), source: \"[^\"]*\"\}}$", re.M)
     new, n = pat.subn(
-        lambda m: f'{m.group(1)}{{value: {fit.value:.4g}, unit: {m.group(2)}, '
-        f'source: "{_provenance(fit, date)}"}}',
+        lambda m: (
+            f"{m.group(1)}{{value: {fit.value:.4g}, unit: {m.group(2)}, "
+            f'source: "{_provenance(fit, date)}"}}'
+        ),
         text,
     )
     if n != 1:
@@ -231,7 +254,8 @@ def write_contact_fits(fits: list[Fit], date: str, path: Path | None = None) -> 
     by = {f.name: f for f in fits}
     section = ""
     out = []
-    for line in lines:
+    for raw in lines:
+        line = raw
         m = re.match(r"^  (rig_wet|rig_dry):\s*$", line)
         if m:
             section = m.group(1)
@@ -251,7 +275,9 @@ def write_contact_fits(fits: list[Fit], date: str, path: Path | None = None) -> 
     p.write_text("\n".join(out), encoding="utf-8")
 
 
-def calibrate(*, passes: int = 2, write: bool = True, log: Callable[[str], None] = print) -> list[Fit]:
+def calibrate(
+    *, passes: int = 2, write: bool = True, log: Callable[[str], None] = print
+) -> list[Fit]:
     """Run the calibration; write the fitted values (unless ``write`` is False)."""
     date = _dt.date.today().isoformat()
     params = load_parameters()
@@ -268,13 +294,17 @@ def calibrate(*, passes: int = 2, write: bool = True, log: Callable[[str], None]
         root_fit = fit_root_u(params, log)
         root_u = root_fit.value
     assert kx_fit is not None and root_fit is not None
-    log(f"run-down critical speed (real-time, not fitted): "
-        f"{_rundown_speed(params, _contact(root_u, 1)):.1f} km/h")
+    log(
+        f"run-down critical speed (real-time, not fitted): "
+        f"{_rundown_speed(params, _contact(root_u, 1)):.1f} km/h"
+    )
     fits += [kx_fit, root_fit]
     log(f"calibration took {time.perf_counter() - t0:.0f} s")
     for f in fits:
-        log(f"  {f.name} = {f.value:.5g} in [{f.lo:.4g}, {f.hi:.4g}] -> {f.achieved:.4g} "
-            f"({f.target}; {f.evaluations} evaluations)")
+        log(
+            f"  {f.name} = {f.value:.5g} in [{f.lo:.4g}, {f.hi:.4g}] -> {f.achieved:.4g} "
+            f"({f.target}; {f.evaluations} evaluations)"
+        )
     if write:
         write_parameter_fit(kx_fit, date)
         write_contact_fits(fits, date)
@@ -284,12 +314,17 @@ def calibrate(*, passes: int = 2, write: bool = True, log: Callable[[str], None]
 
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
-    ap = argparse.ArgumentParser(prog="python -m rig_core.validation.calibrate", description=__doc__)
+    ap = argparse.ArgumentParser(
+        prog="python -m rig_core.validation.calibrate", description=__doc__
+    )
     ap.add_argument("--dry-run", action="store_true", help="fit but do not write the YAML files")
     ap.add_argument("--passes", type=int, default=2)
     args = ap.parse_args(argv)
-    calibrate(passes=args.passes, write=not args.dry_run,
-              log=lambda s: print(s, file=sys.stderr, flush=True))
+    calibrate(
+        passes=args.passes,
+        write=not args.dry_run,
+        log=lambda s: print(s, file=sys.stderr, flush=True),
+    )
     return 0
 
 

@@ -20,6 +20,7 @@ bogie of semi-wheelbase a).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -227,12 +228,14 @@ def linear_stability(
         conicity_amplitude: lateral amplitude of the equivalent conicity for Klingel [m].
         refine_steps: bisection steps on the first unstable grid interval.
     """
-    m = model if model is not None else make_linear_model(
-        params=params, variant=variant, friction_set=friction_set
+    m = (
+        model
+        if model is not None
+        else make_linear_model(params=params, variant=variant, friction_set=friction_set)
     )
     modes = [mode_at(m, v / 3.6) for v in speeds_kmh]
     v_cr, f_cr = math.nan, math.nan
-    for a, b in zip(modes[:-1], modes[1:], strict=True):
+    for a, b in itertools.pairwise(modes):
         if a.real < 0.0 <= b.real:
             lo, hi = a, b
             for _ in range(refine_steps):
@@ -247,13 +250,13 @@ def linear_stability(
             modes.extend([lo, hi])
             break
     modes.sort(key=lambda q: q.speed)
-    cm = m._contact.model  # noqa: SLF001 (the model's own contact tables)
+    cm = m._contact.model
     lam_e = equivalent_conicity(cm.geom, cm.y_min, cm.dy, conicity_amplitude)
     r0 = m.nominal_wheel_radius
     b0 = float(cm.config.contact_half_distance)
-    a = m.parameters.f("geometry.semi_wheelbase")
+    a_semi = m.parameters.f("geometry.semi_wheelbase")
     l_ws = 2.0 * math.pi * math.sqrt(r0 * b0 / lam_e)
-    l_bo = l_ws * math.sqrt(1.0 + a * a / (b0 * b0))
+    l_bo = l_ws * math.sqrt(1.0 + a_semi * a_semi / (b0 * b0))
     return LinearStability(
         variant=variant,
         modes=tuple(modes),

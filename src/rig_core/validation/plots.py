@@ -30,7 +30,7 @@ def write_plots(
     def save(fig: object, name: str) -> None:
         p = plot_dir / f"{name}_{variant}.png"
         fig.savefig(p, dpi=100)  # type: ignore[attr-defined]
-        plt.close(fig)  # type: ignore[arg-type]
+        plt.close(fig)
         paths.append(p)
 
     rd = traces["rundown"]

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from rig_core.model import RigModel, load_parameters
 from rig_core.model.couplings import Variant
-from rig_core.validation import runs as R
+from rig_core.validation import runs as vr
 from rig_core.validation.linear import LinearStability, linear_stability
 
 #: Paper values ([P] = Shrestha, Spiryagin, Wu 2020) and tolerances of the validation rows.
@@ -133,27 +133,31 @@ class ValidationReport:
         return json.dumps(self.to_json(), separators=(",", ":"))
 
 
-def _rows_for_variant(  # noqa: PLR0915 (one block per paper result, in paper order)
+def _rows_for_variant(
     variant: Variant, *, quick: bool, plot_dir: Path | None, report: ValidationReport
 ) -> None:
     params = load_parameters()
     t0 = time.perf_counter()
     # --- critical speed from the run-down
     start = 45.0 if quick else 67.0
-    rd = R.rundown_scenario(start_kmh=start)
-    tr_rd = R.run(rd, variant=variant, params=params)
-    v_cr, a_lc = R.critical_speed(tr_rd)
+    rd = vr.rundown_scenario(start_kmh=start)
+    tr_rd = vr.run(rd, variant=variant, params=params)
+    v_cr, a_lc = vr.critical_speed(tr_rd)
     report.rows.append(
         numeric_row(
-            "critical_speed_rundown", variant, PAPER_CRITICAL_SPEED_KMH[variant], v_cr,
-            CRITICAL_SPEED_TOL_KMH, "km/h",
+            "critical_speed_rundown",
+            variant,
+            PAPER_CRITICAL_SPEED_KMH[variant],
+            v_cr,
+            CRITICAL_SPEED_TOL_KMH,
+            "km/h",
             f"from {start:g} km/h at -3 km/h/s; limit cycle {a_lc:.2f} mm",
         )
     )
     report.timings[f"{variant}.rundown"] = time.perf_counter() - t0
     # --- validation runs at constant speed
     t0 = time.perf_counter()
-    traces: dict[str, R.Trace] = {"rundown": tr_rd}
+    traces: dict[str, vr.Trace] = {"rundown": tr_rd}
     cases = (
         ("stable_35_undisturbed", "validation_35_undisturbed", "stable", 6.0),
         ("stable_35_disturbed", "validation_35_disturbed", "stable", 6.0),
@@ -163,18 +167,27 @@ def _rows_for_variant(  # noqa: PLR0915 (one block per paper result, in paper or
     )
     for target, name, paper, dur in cases:
         undisturbed = name.endswith("undisturbed")
-        tr = R.run(
-            R.validation_scenario(name, duration=dur), variant=variant, params=params,
-            initial_lateral=R.IMPERFECTION if undisturbed else 0.0,
+        tr = vr.run(
+            vr.validation_scenario(name, duration=dur),
+            variant=variant,
+            params=params,
+            initial_lateral=vr.IMPERFECTION if undisturbed else 0.0,
         )
         traces[name] = tr
-        res, peak = R.outcome(tr)
-        report.rows.append(outcome_row(target, variant, paper, res, f"last-second peak {peak:.3g} mm"))
+        res, peak = vr.outcome(tr)
+        report.rows.append(
+            outcome_row(target, variant, paper, res, f"last-second peak {peak:.3g} mm")
+        )
         if name == "validation_67_undisturbed":
             report.rows.append(
                 numeric_row(
-                    "onset_67_undisturbed", variant, PAPER_ONSET_67_S, R.onset_time(tr),
-                    ONSET_TOL_S, "s", f"first |y| >= {R.HUNT_MM:g} mm from a 1 um imperfection",
+                    "onset_67_undisturbed",
+                    variant,
+                    PAPER_ONSET_67_S,
+                    vr.onset_time(tr),
+                    ONSET_TOL_S,
+                    "s",
+                    f"first |y| >= {vr.HUNT_MM:g} mm from a 1 um imperfection",
                 )
             )
     report.timings[f"{variant}.constant_speed"] = time.perf_counter() - t0
@@ -182,49 +195,74 @@ def _rows_for_variant(  # noqa: PLR0915 (one block per paper result, in paper or
     t0 = time.perf_counter()
     fronts, rears = [], []
     for case in ("both", "rear", "front"):
-        tr = R.run(R.lateral_scenario(case), variant=variant, params=params)
+        tr = vr.run(vr.lateral_scenario(case), variant=variant, params=params)
         traces[f"lateral_850_{case}"] = tr
-        f, r = R.max_lateral(tr)
+        f, r = vr.max_lateral(tr)
         fronts.append(f)
         rears.append(r)
     per_case = ", ".join(
-        f"{c}: {f:.2f}/{r:.2f}" for c, f, r in zip(("both", "rear", "front"), fronts, rears, strict=True)
+        f"{c}: {f:.2f}/{r:.2f}"
+        for c, f, r in zip(("both", "rear", "front"), fronts, rears, strict=True)
     )
     report.rows.append(
-        numeric_row("lateral_850_max_front", variant, PAPER_LATERAL_FRONT_MM, max(fronts),
-                    LATERAL_TOL_MM, "mm", f"max over cases (front/rear mm) {per_case}")
+        numeric_row(
+            "lateral_850_max_front",
+            variant,
+            PAPER_LATERAL_FRONT_MM,
+            max(fronts),
+            LATERAL_TOL_MM,
+            "mm",
+            f"max over cases (front/rear mm) {per_case}",
+        )
     )
     report.rows.append(
-        numeric_row("lateral_850_max_rear", variant, PAPER_LATERAL_REAR_MM, max(rears),
-                    LATERAL_TOL_MM, "mm", "max over the three cases")
+        numeric_row(
+            "lateral_850_max_rear",
+            variant,
+            PAPER_LATERAL_REAR_MM,
+            max(rears),
+            LATERAL_TOL_MM,
+            "mm",
+            "max over the three cases",
+        )
     )
     report.timings[f"{variant}.lateral"] = time.perf_counter() - t0
     # --- braking case, closed loop
     t0 = time.perf_counter()
-    br = R.braking(variant=variant, params=params)
-    for cond, err, adh, paper in (
+    br = vr.braking(variant=variant, params=params)
+    for cond, err, adh, paper_adh in (
         ("wet", br.slip_error_wet, br.adhesion_wet, PAPER_ADHESION_WET),
         ("dry", br.slip_error_dry, br.adhesion_dry, PAPER_ADHESION_DRY),
     ):
         report.rows.append(
-            numeric_row(f"braking_slip_minus_ref_{cond}", variant, 0.0, err, SLIP_ERROR_TOL, "-",
-                        "paper: slightly above the reference (not quantified)")
+            numeric_row(
+                f"braking_slip_minus_ref_{cond}",
+                variant,
+                0.0,
+                err,
+                SLIP_ERROR_TOL,
+                "-",
+                "paper: slightly above the reference (not quantified)",
+            )
         )
         report.rows.append(
-            numeric_row(f"braking_adhesion_{cond}", variant, paper, adh, ADHESION_TOL, "-")
+            numeric_row(f"braking_adhesion_{cond}", variant, paper_adh, adh, ADHESION_TOL, "-")
         )
     report.timings[f"{variant}.braking"] = time.perf_counter() - t0
     # --- linear stability
     t0 = time.perf_counter()
     report.linear[variant] = linear_stability(
-        params=params, variant=variant,
+        params=params,
+        variant=variant,
         speeds_kmh=(20, 30, 40, 50, 60, 70) if quick else (15, 20, 25, 30, 35, 40, 50, 60, 70, 80),
     )
     report.timings[f"{variant}.linear"] = time.perf_counter() - t0
     if plot_dir is not None:
         from rig_core.validation.plots import write_plots
 
-        write_plots(plot_dir, variant=variant, traces=traces, braking=br, linear=report.linear[variant])
+        write_plots(
+            plot_dir, variant=variant, traces=traces, braking=br, linear=report.linear[variant]
+        )
 
 
 def run_validation(

@@ -120,7 +120,9 @@ def run(
     )
 
 
-def envelope(y: FloatArray, *, frame_period: float = 1e-3, window: float = ENVELOPE_WINDOW) -> FloatArray:
+def envelope(
+    y: FloatArray, *, frame_period: float = 1e-3, window: float = ENVELOPE_WINDOW
+) -> FloatArray:
     """Sliding peak |y| over ``window`` (centred), same length as y."""
     a = np.abs(np.nan_to_num(y, nan=np.inf))
     w = max(1, round(window / frame_period))
