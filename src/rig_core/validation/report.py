@@ -108,7 +108,10 @@ class ValidationReport:
                 return v
             return f"{v:.3g}" if math.isfinite(v) else "n/a"
 
-        head = f"{'target':34s} {'variant':8s} {'paper':>9s} {'model':>9s} {'tol':>6s} {'unit':8s} result"
+        head = (
+            f"{'target':34s} {'variant':8s} {'paper':>9s} {'model':>9s} {'tol':>6s} "
+            f"{'unit':8s} result"
+        )
         lines = [head, "-" * len(head)]
         for r in self.rows:
             lines.append(

@@ -1,7 +1,8 @@
 """Simulation runs behind the validation rows, and how each row's model value is measured.
 
 All runs use :class:`rig_core.model.RigModel` through its public batch interface
-(``scenario_inputs`` + ``run``) or, for braking, :func:`rig_core.control.closed_loop.run_closed_loop`.
+(``scenario_inputs`` + ``run``) or, for braking,
+:func:`rig_core.control.closed_loop.run_closed_loop`.
 
 Conventions (documented in docs/validation.md):
 
