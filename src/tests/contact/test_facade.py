@@ -32,8 +32,10 @@ def test_config_has_required_sets_with_provenance() -> None:
     for name in ("dry", "wet", "rig_dry", "rig_wet"):
         assert name in cfg.friction_sets
         assert cfg.friction_sets[name].source
-    assert not cfg.friction_sets["rig_dry"].fitted
-    assert not cfg.friction_sets["rig_wet"].fitted
+    # The rig's own sets come from the validation's calibration, which says so in the source.
+    for name in ("rig_dry", "rig_wet"):
+        assert cfg.friction_sets[name].fitted
+        assert "calibrated by rig_core.validation" in cfg.friction_sets[name].source
 
 
 def test_pack_params_layout(m1: ContactModel) -> None:

@@ -83,7 +83,7 @@ def _brute_force_gaps(y: float) -> tuple[float, float]:
 
 def test_flange_contact_appears_at_expected_displacement(m1) -> None:
     # expected: where the independent brute-force flange-side gap falls below the tread gap
-    ys = np.arange(0.0030, 0.0040, 0.00001)
+    ys = np.arange(0.0025, 0.0040, 0.00001)
     diff = np.array([np.subtract(*_brute_force_gaps(float(y))) for y in ys])
     k = int(np.argmax(diff > 0.0))
     assert k > 0
@@ -94,7 +94,9 @@ def test_flange_contact_appears_at_expected_displacement(m1) -> None:
     on_flange = (yprof >= GEO.wheel.root_u) & (grid > 0)
     y_tab = grid[np.argmax(on_flange)]
     assert abs(y_tab - y_exp) <= m1.dy + 1e-6
-    assert 0.0033 < y_exp < 0.0038  # the documented design value, 3.55 mm
+    # Flange contact must bound the paper's 3.5 mm front displacement under 850 N (Sec. 3.3),
+    # which the calibration of profile.root_u targets, and leave the tread to small amplitudes.
+    assert 0.0028 < y_exp < 0.0035
     # the contact angle jumps from the tread to the flange root
     i = int(np.argmax(on_flange))
     assert m1.geom[0, kn.G_GAMMA, i - 1] < 0.15
@@ -109,7 +111,7 @@ def test_multi_point_two_point_contact_near_flange(m3) -> None:
     dgap = m3.geom[1, kn.G_GAP] - m3.geom[0, kn.G_GAP]
     k = np.nonzero(both[:-1] & (dgap[:-1] > 0) & (dgap[1:] <= 0))[0]
     assert len(k) == 1
-    assert 0.0033 < grid[k[0]] < 0.0038
+    assert 0.0028 < grid[k[0]] < 0.0035  # as in the single-point test above
     # no tread point on the flange side of the profile, and row 0 is on the tread while centred
     i0 = round(-m3.y_min / m3.dy)
     assert GEO.wheel.zone(np.array([m3.geom[0, kn.G_YPROF, i0]]))[0] == ZONE_TREAD
