@@ -99,14 +99,14 @@ N_CF = len(CONTACT_FIELDS)
 _PI = math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def friction_coefficient(mu0: float, a_ratio: float, b_rate: float, slip_velocity: float) -> float:
     """Polach (2005) friction falling with slip velocity: mu0 ((1 - A) exp(-B w) + A)."""
     return mu0 * ((1.0 - a_ratio) * math.exp(-b_rate * abs(slip_velocity)) + a_ratio)
 
 
-@njit(cache=True)
-def polach_force(  # noqa: PLR0917 (numba kernels take positional scalars)
+@njit(cache=True, _nrt=False)
+def polach_force(
     nu_x: float,
     nu_y: float,
     phi: float,
@@ -173,7 +173,7 @@ def polach_force(  # noqa: PLR0917 (numba kernels take positional scalars)
 
 
 @njit(cache=True)
-def wheel_roller_coupling(  # noqa: PLR0917
+def wheel_roller_coupling(
     geom: np.ndarray,
     y_min: float,
     dy: float,
@@ -202,6 +202,31 @@ def wheel_roller_coupling(  # noqa: PLR0917
 
     Returns:
         torque on the roller about its spin axis [N m]; d(roller_omega)/dt = torque / I_roller.
+    """
+    return wheel_roller_load(
+        geom, y_min, dy, side, n_points, ws, roller_omega, prm, out_load, out_contact, True
+    )
+
+
+@njit(cache=True, _nrt=False)
+def wheel_roller_load(
+    geom: np.ndarray,
+    y_min: float,
+    dy: float,
+    side: int,
+    n_points: int,
+    ws: np.ndarray,
+    roller_omega: float,
+    prm: np.ndarray,
+    out_load: np.ndarray,
+    out_contact: np.ndarray,
+    write_contact: bool,
+) -> float:
+    """:func:`wheel_roller_coupling`, with the per-point table written only if write_contact.
+
+    With write_contact False, out_contact is not touched (the multibody integrator's stage and
+    Jacobian evaluations need the load only); load and torque are bitwise the same. Compiled
+    without NRT reference counting (it takes and makes no owned arrays): cheaper calls.
     """
     sgn = 1.0 if side == 0 else -1.0
     y = sgn * ws[WS_Y]
@@ -237,9 +262,10 @@ def wheel_roller_coupling(  # noqa: PLR0917
 
     for k in range(N_LOAD):
         out_load[k] = 0.0
-    for p in range(out_contact.shape[0]):
-        for k in range(out_contact.shape[1]):
-            out_contact[p, k] = 0.0
+    if write_contact:
+        for p in range(out_contact.shape[0]):
+            for k in range(out_contact.shape[1]):
+                out_contact[p, k] = 0.0
 
     fx_t = 0.0
     fy_t = 0.0
@@ -307,21 +333,22 @@ def wheel_roller_coupling(  # noqa: PLR0917
         mz_t += -yw * fx
         torque_roller += rr * fx
 
-        out_contact[p, CF_ACTIVE] = 1.0
-        out_contact[p, CF_N] = nf
-        out_contact[p, CF_FX] = fxc
-        out_contact[p, CF_FY] = sgn * fyc
-        out_contact[p, CF_MSPIN] = 0.0
-        out_contact[p, CF_NUX] = nu_x
-        out_contact[p, CF_NUY] = sgn * nu_y
-        out_contact[p, CF_PHI] = sgn * phi
-        out_contact[p, CF_ADH] = math.sqrt(fxc * fxc + fyc * fyc) / nf
-        out_contact[p, CF_MU] = mu
-        out_contact[p, CF_YPROF] = u * geom[p, G_YPROF, i0] + t * geom[p, G_YPROF, i1]
-        out_contact[p, CF_GAMMA] = gam
-        out_contact[p, CF_RW] = r
-        out_contact[p, CF_A] = a
-        out_contact[p, CF_B] = b
+        if write_contact:
+            out_contact[p, CF_ACTIVE] = 1.0
+            out_contact[p, CF_N] = nf
+            out_contact[p, CF_FX] = fxc
+            out_contact[p, CF_FY] = sgn * fyc
+            out_contact[p, CF_MSPIN] = 0.0
+            out_contact[p, CF_NUX] = nu_x
+            out_contact[p, CF_NUY] = sgn * nu_y
+            out_contact[p, CF_PHI] = sgn * phi
+            out_contact[p, CF_ADH] = math.sqrt(fxc * fxc + fyc * fyc) / nf
+            out_contact[p, CF_MU] = mu
+            out_contact[p, CF_YPROF] = u * geom[p, G_YPROF, i0] + t * geom[p, G_YPROF, i1]
+            out_contact[p, CF_GAMMA] = gam
+            out_contact[p, CF_RW] = r
+            out_contact[p, CF_A] = a
+            out_contact[p, CF_B] = b
 
     out_load[L_FX] = fx_t
     out_load[L_FY] = sgn * fy_t

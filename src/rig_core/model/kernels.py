@@ -254,9 +254,12 @@ def _fill_ws(P6, V6, x, w, ws):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def contact_forces(  # type: ignore[no-untyped-def]
-    x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux
+    x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux, write
 ):
-    """Evaluate the four wheel-roller contacts; add their loads to F6 (wheelsets)."""
+    """Evaluate the four wheel-roller contacts; add their loads to F6 (wheelsets).
+
+    write: also fill the per-point contact table ccont (output evaluations only).
+    """
     for k in range(4):
         troll[k] = 0.0
     aux[A_MY] = 0.0
@@ -265,9 +268,10 @@ def contact_forces(  # type: ignore[no-untyped-def]
         for k in range(4):
             for j in range(6):
                 cload[k, j] = 0.0
-            for p in range(ccont.shape[1]):
-                for j in range(ccont.shape[2]):
-                    ccont[k, p, j] = 0.0
+            if write:
+                for p in range(ccont.shape[1]):
+                    for j in range(ccont.shape[2]):
+                        ccont[k, p, j] = 0.0
         return
     npts = int(mp[M_N_POINTS])
     lever = 1.0 / (mp[M_R0] + mp[M_R_ROLLER])
@@ -276,8 +280,18 @@ def contact_forces(  # type: ignore[no-untyped-def]
         b = 4 + w
         for s in range(2):
             k = 2 * w + s
-            troll[k] = ck.wheel_roller_coupling(
-                geom, y_min, dy, s, npts, ws, x[ROLLER0 + k], prm_tab[wrow[k]], cload[k], ccont[k]
+            troll[k] = ck.wheel_roller_load(
+                geom,
+                y_min,
+                dy,
+                s,
+                npts,
+                ws,
+                x[ROLLER0 + k],
+                prm_tab[wrow[k]],
+                cload[k],
+                ccont[k],
+                write,
             )
             # wheel on top of a roller: the normal leans forward when the wheelset moves
             # forward by x, giving the (destabilising) longitudinal force N x / (r0 + R).
@@ -385,8 +399,13 @@ def rhs(  # type: ignore[no-untyped-def]
     mb,
     tacc,
     timing,
+    output=False,
 ):
-    """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing."""
+    """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing.
+
+    output: evaluation for the frame output only: fills the contact table ccont and the aux
+    torques, skips the coupling elements (xd is then incomplete and must not be used).
+    """
     t0 = 0
     if timing:
         t0 = mono_ns()
@@ -394,11 +413,16 @@ def rhs(  # type: ignore[no-untyped-def]
     for b in range(F6.shape[0]):
         for c in range(6):
             F6[b, c] = 0.0
-    contact_forces(x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux)
+    contact_forces(
+        x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux, output
+    )
     if timing:
         t1 = mono_ns()
         tacc[PH_CONTACT] += t1 - t0
         t0 = t1
+    if output:
+        accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
+        return
     coupling_forces(
         P6,
         V6,
@@ -431,56 +455,68 @@ def rhs(  # type: ignore[no-untyped-def]
         tacc[PH_MASS] += mono_ns() - t0
 
 
+#: Length of the per-side contribution buffers of fast_jacobian (2 sides x 7 rows, padded).
+N_JBUF = 16
+#: ws entry perturbed by block column j (j < 8); columns 8, 9 are the roller spin rates.
+_JAC_WS = (ck.WS_Z, ck.WS_ROLL, ck.WS_VX, ck.WS_VY, ck.WS_VZ, ck.WS_ROLL_RATE, ck.WS_YAW_RATE,
+           ck.WS_SPIN)
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _wheelset_block_acc(  # type: ignore[no-untyped-def]
-    w,
-    x,
-    P6,
-    V6,
-    mp,
-    mass6,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
-    ws,
-    cload,
-    ccont,
-    acc,
+def _side_block_acc(  # type: ignore[no-untyped-def]
+    w, s, roller_omega, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, out
 ):
-    """Contact-only accelerations of the fast block of wheelset w."""
-    npts = int(mp[M_N_POINTS])
-    _fill_ws(P6, V6, x, w, ws)
-    b = 4 + w
-    for j in range(N_FAST):
-        acc[j] = 0.0
-    acc[0] = V6[b, 2]
-    acc[1] = V6[b, 3]
+    """Contact-only acceleration contributions of wheel k = 2 w + s to the fast block.
+
+    out[7 s + 0 .. 7 s + 5]: rows 2..7 (x, y, z, roll, yaw rates and spin); out[7 s + 6]: the
+    roller row 8 + s. Zero without contact.
+    """
+    o = 7 * s
     if mp[M_CONTACT_ON] < 0.5:
+        for r in range(7):
+            out[o + r] = 0.0
         return
-    for s in range(2):
-        k = 2 * w + s
-        tr = ck.wheel_roller_coupling(
-            geom, y_min, dy, s, npts, ws, x[ROLLER0 + k], prm_tab[wrow[k]], cload[k], ccont[k]
-        )
-        acc[2] += cload[k, ck.L_FX] / mass6[b, 0]
-        acc[3] += cload[k, ck.L_FY] / mass6[b, 1]
-        acc[4] += cload[k, ck.L_FZ] / mass6[b, 2]
-        acc[5] += cload[k, ck.L_MX] / mass6[b, 3]
-        acc[6] += cload[k, ck.L_MZ] / mass6[b, 5]
-        acc[7] += cload[k, ck.L_MY] / mp[M_I_SPIN]
-        acc[8 + s] = tr / mp[M_I_ROLLER]
+    k = 2 * w + s
+    b = 4 + w
+    tr = ck.wheel_roller_load(
+        geom,
+        y_min,
+        dy,
+        s,
+        int(mp[M_N_POINTS]),
+        ws,
+        roller_omega,
+        prm_tab[wrow[k]],
+        cload[k],
+        ccont[k],
+        False,
+    )
+    out[o + 0] = cload[k, ck.L_FX] / mass6[b, 0]
+    out[o + 1] = cload[k, ck.L_FY] / mass6[b, 1]
+    out[o + 2] = cload[k, ck.L_FZ] / mass6[b, 2]
+    out[o + 3] = cload[k, ck.L_MX] / mass6[b, 3]
+    out[o + 4] = cload[k, ck.L_MZ] / mass6[b, 5]
+    out[o + 5] = cload[k, ck.L_MY] / mp[M_I_SPIN]
+    out[o + 6] = tr / mp[M_I_ROLLER]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _assemble_block_acc(ws, c, acc):  # type: ignore[no-untyped-def]
+    """Block accelerations from the two sides' contributions c (see _side_block_acc)."""
+    acc[0] = ws[ck.WS_VZ]
+    acc[1] = ws[ck.WS_ROLL_RATE]
+    for r in range(6):
+        acc[2 + r] = (0.0 + c[r]) + c[7 + r]
+    acc[8] = c[6]
+    acc[9] = c[13]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def fast_jacobian(  # type: ignore[no-untyped-def]
     x,
-    xp,
     mp,
     mass6,
     pmap,
-    fidx,
     geom,
     y_min,
     dy,
@@ -492,25 +528,31 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     cload,
     ccont,
     jac,
+    c0,
+    c1,
     acc0,
     acc1,
 ):
     """Finite-difference Jacobian jac[w] (10 x 10) of the contact-coupled block of wheelset w.
 
     Block order: z, roll, and the rates of x, y, z, roll, yaw, spin, roller left, roller right.
-    The drive and brake contributions to the diagonal are added analytically.
+    One-sided differences; each column perturbs one entry of the wheelset kinematics ws (or
+    one roller's spin rate, which only its own wheel sees, so the other wheel is not
+    re-evaluated). The drive and brake contributions to the diagonal are added analytically.
+    c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
     """
     r0 = mp[M_R0]
     rr = mp[M_R_ROLLER]
     b0 = mp[M_B0]
-    for i in range(x.shape[0]):
-        xp[i] = x[i]
+    body_kinematics(x, pmap, P6, V6)
     for w in range(2):
-        body_kinematics(xp, pmap, P6, V6)
-        _wheelset_block_acc(
-            w, xp, P6, V6, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, acc0
-        )
-        vref = abs(x[ROLLER0 + 2 * w] * rr)
+        _fill_ws(P6, V6, x, w, ws)
+        om_l = x[ROLLER0 + 2 * w]
+        om_r = x[ROLLER0 + 2 * w + 1]
+        _side_block_acc(w, 0, om_l, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c0)
+        _side_block_acc(w, 1, om_r, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c0)
+        _assemble_block_acc(ws, c0, acc0)
+        vref = abs(om_l * rr)
         vref = max(vref, 1.0)
         dv = 1.0e-6 * vref
         for j in range(N_FAST):
@@ -526,13 +568,27 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 step = dv / rr
             else:
                 step = dv
-            i = fidx[w, j]
-            xp[i] = x[i] + step
-            body_kinematics(xp, pmap, P6, V6)
-            _wheelset_block_acc(
-                w, xp, P6, V6, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, acc1
-            )
-            xp[i] = x[i]
+            if j < 8:
+                iw = _JAC_WS[j]
+                orig = ws[iw]
+                ws[iw] = orig + step
+                _side_block_acc(
+                    w, 0, om_l, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c1
+                )
+                _side_block_acc(
+                    w, 1, om_r, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c1
+                )
+                _assemble_block_acc(ws, c1, acc1)
+                ws[iw] = orig
+            else:
+                s = j - 8
+                for r in range(14):
+                    c1[r] = c0[r]
+                om = (om_l if s == 0 else om_r) + step
+                _side_block_acc(
+                    w, s, om, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c1
+                )
+                _assemble_block_acc(ws, c1, acc1)
             inv = 1.0 / step
             for r in range(N_FAST):
                 jac[w, r, j] = (acc1[r] - acc0[r]) * inv
@@ -743,11 +799,9 @@ def frame_step(  # type: ignore[no-untyped-def]
             tj = mono_ns()
         fast_jacobian(
             x,
-            xp,
             mp,
             mass6,
             pmap,
-            fidx,
             geom,
             y_min,
             dy,
@@ -761,6 +815,8 @@ def frame_step(  # type: ignore[no-untyped-def]
             jac,
             acc0,
             acc1,
+            tmpn,
+            tmpn2,
         )
         if timing:
             tacc[PH_CONTACT] += mono_ns() - tj
@@ -1298,6 +1354,7 @@ def run_frames(  # type: ignore[no-untyped-def]
             mb,
             tacc,
             False,
+            True,
         )
         if record:
             rec[f, 0] = (frame + 1) * n_steps * h

@@ -215,7 +215,7 @@ class RigModel:
         self._lu = z((2, K.N_FAST, K.N_FAST))
         self._piv = np.zeros((2, K.N_FAST), dtype=np.int64)
         self._nsub = np.ones(1, dtype=np.int64)
-        self._s = [z(K.N_FAST), z(K.N_FAST), z(K.N_FAST), z(K.N_FAST)] + [
+        self._s = [z(K.N_FAST), z(K.N_FAST), z(K.N_JBUF), z(K.N_JBUF)] + [
             z(N_STATE) for _ in range(10)
         ]
         self._wrow = np.zeros(4, dtype=np.int64)
@@ -569,7 +569,7 @@ class RigModel:
 
     def _eval_output(self, inp: FloatArray) -> None:
         s = self._s
-        K.rhs(self._x, s[12], inp, *self._kernel_args()[:37], False)
+        K.rhs(self._x, s[12], inp, *self._kernel_args()[:37], False, True)
 
     def advance(self, n_frames: int, inputs: PlantInputs) -> FrameOutput:
         """Advance n_frames output frames with ``inputs`` held; report the last frame.
