@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -180,3 +181,24 @@ def test_main_job_command_runs_the_braking_scenario(tmp_path: Path) -> None:
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__, "-v"]))
+
+
+def test_rig_validate_prints_the_table_and_json_last(tmp_path: Path) -> None:
+    plots = tmp_path / "plots"
+    result = _rig(
+        "validate",
+        "--variant",
+        "realtime",
+        "--quick",
+        "--json",
+        "--plots",
+        str(plots),
+        timeout=600,
+    )
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert result.returncode == (0 if report["passed"] else 1), result.stderr[-2000:]
+    targets = {row["target"] for row in report["rows"]}
+    assert {"critical_speed_rundown", "lateral_850_max_front", "braking_adhesion_dry"} <= targets
+    assert all(row["variant"] == "realtime" for row in report["rows"])
+    assert "PASS" in result.stdout or "FAIL" in result.stdout
+    assert any(plots.glob("*.png"))

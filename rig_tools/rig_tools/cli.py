@@ -4,6 +4,7 @@
     rig run SCENARIO [--variant realtime|full] ...                 a ROS-free batch run
     rig replay BAG [--rate R] ...                                  replay a recording
     rig report RUN_OR_BAG [--output DIR]                           plots and a summary
+    rig validate [--variant V] [--quick] [--json] [--plots DIR]    paper against model
     rig scenarios                                                  the built-in scenarios
 
 Every error is one line on stderr, ``rig: error: ...``, and a non-zero exit code.
@@ -194,6 +195,28 @@ def cmd_replay(
     return code
 
 
+# --- rig validate -------------------------------------------------------------------------------
+
+
+def cmd_validate(*, variants: Sequence[str], quick: bool, as_json: bool, plots: Path | None) -> int:
+    """Run every validation target, print the paper-against-model table; 0 only if all pass."""
+    from rig_core.validation import run_validation
+
+    if plots is not None and plots.exists() and any(plots.iterdir()):
+        raise CliError(f"plot folder {plots} exists and is not empty")
+    report = run_validation(
+        variants=tuple(variants) or VARIANTS,  # type: ignore[arg-type]  # argparse choices
+        quick=quick,
+        plot_dir=plots,
+    )
+    print(report.to_text())
+    if plots is not None:
+        print(f"plots: {plots}")
+    if as_json:
+        print(json.dumps(report.to_json(), separators=(",", ":")))
+    return EXIT_OK if report.passed else EXIT_FAILURE
+
+
 # --- rig up -------------------------------------------------------------------------------------
 
 
@@ -350,6 +373,12 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("source", type=Path, help="run folder, bag or .npz time series")
     report.add_argument("--output", type=Path)
 
+    validate = sub.add_parser("validate", help="reproduce the paper's results, pass/fail per row")
+    validate.add_argument("--variant", choices=VARIANTS, action="append", default=[])
+    validate.add_argument("--quick", action="store_true", help="shortened run-down")
+    validate.add_argument("--json", dest="as_json", action="store_true", help="JSON last line")
+    validate.add_argument("--plots", type=Path, help="folder for the plots")
+
     sub.add_parser("scenarios", help="list the built-in scenarios")
     return parser
 
@@ -387,6 +416,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
         if args.command == "report":
             return cmd_report(source=args.source, output=args.output)
+        if args.command == "validate":
+            return cmd_validate(
+                variants=args.variant, quick=args.quick, as_json=args.as_json, plots=args.plots
+            )
         return cmd_scenarios()
     except CliError as exc:
         print(f"rig: error: {exc}", file=sys.stderr)
