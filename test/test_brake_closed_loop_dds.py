@@ -152,7 +152,11 @@ def test_braking_case_closed_over_dds_with_rig_sim(processes: Any, ros: Any) -> 
                 vals.append(sum(abs(c.creep_force_longitudinal) for c in act)
                             / sum(c.normal_force for c in act))
         assert len(vals) > 50, (a, b, len(vals))
-        return float(np.mean(vals))
+        value = float(np.mean(vals))
+        if not 0.05 < value < 0.3:  # say what was received when it is off
+            print(f"adhesion {value} over {a}..{b} s from {len(vals)} messages; first:",
+                  next(m for m in contacts if contract.stamp_to_ns(m.header.stamp) >= a * 1e9))
+        return value
 
     assert adhesion(1.0, t_dry) == pytest.approx(0.11, abs=0.01)
     assert adhesion(t_dry + 1.0, DURATION) == pytest.approx(0.19, abs=0.015)

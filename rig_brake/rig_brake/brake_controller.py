@@ -18,7 +18,9 @@ The control law is rig_core.control (ROS-free); this node parses, calls it and p
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -28,9 +30,10 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rig_tools.contract import (
     BRAKE_COMMAND,
     COMMAND_QOS,
@@ -463,10 +466,23 @@ class BrakeControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """``ros2 run rig_brake brake_controller [--ros-args --params-file FILE]``."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    """``ros2 run rig_brake brake_controller [--ros-args --params-file FILE]``.
+
+    SIGINT and SIGTERM end the spin loop through a flag (our own handlers, not rclpy's: with
+    rclpy's, a signal during the executor's wait can surface as an RCLError instead of a clean
+    shutdown), then the node is destroyed and the context shut down; exit code 0.
+    """
+    rclpy.init(
+        args=args if args is not None else sys.argv,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     node: BrakeControllerNode | None = None
-    code = 0
     try:
         try:
             node = BrakeControllerNode()
@@ -477,14 +493,16 @@ def main(args: list[str] | None = None) -> int:
         # at ~65 % while idle and ignores SIGINT and SIGTERM (checked on this machine).
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+        executor.shutdown()
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return code
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0
 
 
 if __name__ == "__main__":
