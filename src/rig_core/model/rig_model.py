@@ -10,7 +10,6 @@ fixed step of 0.25 ms and report every 1 ms (4 steps per frame) by default.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Literal
 
@@ -70,6 +69,7 @@ RECORD_COLUMNS: tuple[str, ...] = (
     + AUX_NAMES
     + tuple(f"wheel_{k}.{n}" for k in range(4) for n in WHEEL_SUMMARY_NAMES)
 )
+_FRICTION_CODES = frozenset(int(c) for c in FrictionCondition)
 _FAULT_TEXT = {
     K.FAULT_NAN: "non-finite state (integration blew up)",
     K.FAULT_PENETRATION: "runaway wheel-roller penetration",
@@ -235,6 +235,12 @@ class RigModel:
         self._phase_ns: dict[str, int] = dict.fromkeys(TIMING_PHASES, 0)
         self._last_out: FrameOutput | None = None
         self._static_dz = self._static_penetration()
+        self._act_base = (
+            float(self.initial_state()[int(self._act_idx)]) if self._act_idx >= 0 else 0.0
+        )
+        self._args = self._kernel_args()  # the arrays persist: build the tuple once
+        self._iy = (STATE_INDEX["wheelset_front.y"], STATE_INDEX["wheelset_rear.y"])
+        self._iyaw = (STATE_INDEX["wheelset_front.yaw"], STATE_INDEX["wheelset_rear.yaw"])
         self.reset()
 
     # ------------------------------------------------------------------ properties
@@ -416,13 +422,17 @@ class RigModel:
     def validate_inputs(self, inputs: PlantInputs) -> None:
         """Check inputs; raise ParameterError naming the field, value and allowed range."""
         bt = np.asarray(inputs.brake_torque, dtype=float)
-        if bt.shape != (2,) or not np.all(np.isfinite(bt)) or np.any(bt < 0.0):
+        if bt.shape != (2,):
+            raise ParameterError(f"brake_torque = {bt!r} must be 2 finite values >= 0 N m")
+        b0, b1 = bt.tolist()
+        # per-frame path: scalar checks (numpy reductions on 2 values cost microseconds)
+        if not (math.isfinite(b0) and math.isfinite(b1) and b0 >= 0.0 and b1 >= 0.0):
             raise ParameterError(f"brake_torque = {bt!r} must be 2 finite values >= 0 N m")
         v = inputs.roller_speed_setpoint
         if not math.isfinite(v) or not -40.0 <= v <= 40.0:
             raise ParameterError(f"roller_speed_setpoint = {v!r} outside [-40, 40] m/s")
         fr = np.asarray(inputs.friction)
-        if fr.shape != (4,) or not np.all(np.isin(fr, [int(c) for c in FrictionCondition])):
+        if fr.shape != (4,) or not all(c in _FRICTION_CODES for c in fr.tolist()):
             raise ParameterError(f"friction = {fr!r} must be 4 FrictionCondition values")
         if inputs.external_force is not None:
             ef = np.asarray(inputs.external_force, dtype=float)
@@ -443,15 +453,15 @@ class RigModel:
             a = self._scenario.actuator
             row[K.I_ACT_K] = a.stiffness
             row[K.I_ACT_C] = a.damping
-            row[K.I_ACT_SET] = self.initial_state()[int(self._act_idx)] + a.setpoint(t)
+            row[K.I_ACT_SET] = self._act_base + a.setpoint(t)
 
     def _fill_rows(self, inputs: PlantInputs, rows: IntArray) -> None:
-        for k in range(4):
-            c = int(inputs.friction[k])
+        dry, wet = self._contact.dry_row, self._contact.wet_row
+        for k, c in enumerate(np.asarray(inputs.friction).tolist()):
             rows[k] = (
-                self._contact.dry_row
+                dry
                 if c == FrictionCondition.DRY
-                else self._contact.wet_row
+                else wet
                 if c == FrictionCondition.WET
                 else self._custom_rows[k]
             )
@@ -522,10 +532,9 @@ class RigModel:
         """Run len(inp_seq) frames; returns frames done (stops at a fault)."""
         n = inp_seq.shape[0]
         s = self._s
-        sampled = any(
-            (self._frame + f) % self._timing_interval == 0
-            for f in range(min(n, self._timing_interval))
-        )
+        ti = self._timing_interval
+        # timing samples: frames with index = 0 mod ti among frame .. frame + n - 1
+        sampled = (self._frame + n - 1) // ti - (self._frame - 1) // ti > 0
         if sampled:
             self._tacc[:] = 0
         done, code = K.run_frames(
@@ -545,15 +554,12 @@ class RigModel:
             self._qkind,
             s[12],
             s[13],
-            *self._kernel_args(),
+            *self._args,
         )
+        first = self._frame
         self._frame += int(done)
         if sampled and done > 0:
-            n_samples = sum(
-                1
-                for f in range(int(done))
-                if (self._frame - int(done) + f) % self._timing_interval == 0
-            )
+            n_samples = (self._frame - 1) // ti - (first - 1) // ti
             if n_samples > 0:
                 self._phase_ns = {
                     ph: int(self._tacc[i]) // n_samples for i, ph in enumerate(TIMING_PHASES)
@@ -569,7 +575,7 @@ class RigModel:
 
     def _eval_output(self, inp: FloatArray) -> None:
         s = self._s
-        K.rhs(self._x, s[12], inp, *self._kernel_args()[:37], False, True)
+        K.rhs(self._x, s[12], inp, *self._args[:37], False, True)
 
     def advance(self, n_frames: int, inputs: PlantInputs) -> FrameOutput:
         """Advance n_frames output frames with ``inputs`` held; report the last frame.
@@ -600,15 +606,12 @@ class RigModel:
                 and self._scenario.actuator is not None
             ):
                 a = self._scenario.actuator
-                base = self.initial_state()[int(self._act_idx)]
                 for f in range(1, n):
-                    inp[f, K.I_ACT_SET] = base + a.setpoint(self.sim_time + f * self.frame_period)
-        t0 = time.perf_counter_ns()
+                    inp[f, K.I_ACT_SET] = self._act_base + a.setpoint(
+                        self.sim_time + f * self.frame_period
+                    )
         self._run(inp, rows, self._norec)
         out = self._make_output(self._frame)
-        if self._frame % self._timing_interval == 0 or self._phase_ns["output"] == 0:
-            self._phase_ns["output"] = max(self._phase_ns["output"], 0)
-        _ = t0
         self._last_out = out
         return out
 
@@ -647,10 +650,14 @@ class RigModel:
         om_r = x[ROLLER0 : ROLLER0 + 4].copy()
         surf = om_r * self._R
         om_w = x[SPIN0 : SPIN0 + 2].copy()
-        slip = np.zeros(2)
+        sl = surf.tolist()
+        ow = om_w.tolist()
+        sv = []
         for w in range(2):
-            v = 0.5 * (surf[2 * w] + surf[2 * w + 1])
-            slip[w] = 1.0 - om_w[w] * self._r0 / v if abs(v) > 1e-9 else 0.0
+            v = 0.5 * (sl[2 * w] + sl[2 * w + 1])
+            sv.append(1.0 - ow[w] * self._r0 / v if abs(v) > 1e-9 else 0.0)
+        slip = np.array(sv)
+        iy, iyaw = self._iy, self._iyaw
         return FrameOutput(
             sequence=seq,
             sim_time=seq * self.frame_period,
@@ -660,12 +667,8 @@ class RigModel:
             roller_torque=aux[K.A_DRIVE : K.A_DRIVE + 4].copy(),
             roller_surface_speed=surf,
             wheelset_slip=slip,
-            wheelset_lateral=np.array(
-                [x[STATE_INDEX["wheelset_front.y"]], x[STATE_INDEX["wheelset_rear.y"]]]
-            ),
-            wheelset_yaw=np.array(
-                [x[STATE_INDEX["wheelset_front.yaw"]], x[STATE_INDEX["wheelset_rear.yaw"]]]
-            ),
+            wheelset_lateral=np.array([x[iy[0]], x[iy[1]]]),
+            wheelset_yaw=np.array([x[iyaw[0]], x[iyaw[1]]]),
             contacts=cont,
             phase_ns=dict(self._phase_ns),
             healthy=self._healthy,
