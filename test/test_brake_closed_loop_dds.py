@@ -10,6 +10,7 @@ paper reports, and one answer per frame carrying that frame's stamp and sequence
 from __future__ import annotations
 
 import math
+import os
 import signal
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,17 @@ pytestmark = pytest.mark.system
 
 DURATION = 8.0
 SWITCH_AT = 4.0
+# All rig topics of this test live under a private prefix (remapped in both nodes), so a stray
+# publisher elsewhere on the same domain (a leftover process of another run) cannot mix in.
+PREFIX = f"/brake_case_{os.getpid()}"
+TOPICS = (contract.JOINT_STATES, contract.RIG_STATE, contract.STEP_TIMING, contract.CONTACTS,
+          contract.BRAKE_COMMAND, contract.FRICTION_CONDITION, contract.EXTERNAL_FORCE,
+          contract.DIAGNOSTICS, contract.CLOCK)
+REMAP = [arg for t in TOPICS for arg in ("-r", f"{t}:={PREFIX}{t}")]
+
+
+def topic(name: str) -> str:
+    return PREFIX + name
 
 
 def deep(qos: QoSProfile, depth: int = 20000) -> QoSProfile:
@@ -45,11 +57,11 @@ def test_braking_case_closed_over_dds_with_rig_sim(processes: Any, ros: Any) -> 
     states: list[RigState] = []
     commands: list[BrakeCommand] = []
     contacts: list[ContactStates] = []
-    node.create_subscription(RigState, contract.RIG_STATE, states.append,
+    node.create_subscription(RigState, topic(contract.RIG_STATE), states.append,
                              deep(contract.STREAM_QOS))
-    node.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, commands.append,
+    node.create_subscription(BrakeCommand, topic(contract.BRAKE_COMMAND), commands.append,
                              deep(contract.COMMAND_QOS))
-    node.create_subscription(ContactStates, contract.CONTACTS, contacts.append,
+    node.create_subscription(ContactStates, topic(contract.CONTACTS), contacts.append,
                              deep(contract.STREAM_QOS))
     sim_status: list[dict[str, str]] = []
 
@@ -57,7 +69,7 @@ def test_braking_case_closed_over_dds_with_rig_sim(processes: Any, ros: Any) -> 
         sim_status.extend({kv.key: kv.value for kv in st.values} for st in msg.status
                           if st.name == "rig_sim: plant")
 
-    node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diag,
+    node.create_subscription(DiagnosticArray, topic(contract.DIAGNOSTICS), on_diag,
                              contract.COMMAND_QOS)
     # The operator watches /clock (best effort, newest only), so a lagging recorder below does
     # not delay the switch.
@@ -66,8 +78,8 @@ def test_braking_case_closed_over_dds_with_rig_sim(processes: Any, ros: Any) -> 
     def on_clock(msg: Clock) -> None:
         sim_now[0] = contract.stamp_to_ns(msg.clock) * 1e-9
 
-    node.create_subscription(Clock, contract.CLOCK, on_clock, contract.CLOCK_QOS)
-    friction = node.create_publisher(FrictionCondition, contract.FRICTION_CONDITION,
+    node.create_subscription(Clock, topic(contract.CLOCK), on_clock, contract.CLOCK_QOS)
+    friction = node.create_publisher(FrictionCondition, topic(contract.FRICTION_CONDITION),
                                      contract.LATCHED_QOS)
 
     def operator(condition: int) -> None:
@@ -76,12 +88,12 @@ def test_braking_case_closed_over_dds_with_rig_sim(processes: Any, ros: Any) -> 
 
     operator(FrictionCondition.WET)
     ctrl = processes.start_node("rig_brake", "brake_controller",
-                                ros_args=["--params-file", str(brake_params())])
+                                ros_args=["--params-file", str(brake_params()), *REMAP])
     sim = processes.start_node(
         "rig_sim", "rig_sim_node",
         ros_args=["-p", "mode:=lockstep", "-p", "scenario:=braking",
                   "-p", f"duration:={DURATION}", "-p", "exit_when_done:=true",
-                  "-p", "stream_depth:=10000", "-p", "lockstep_timeout:=2.0"],
+                  "-p", "stream_depth:=10000", "-p", "lockstep_timeout:=2.0", *REMAP],
     )
     switched = False
 

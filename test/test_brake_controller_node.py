@@ -4,6 +4,7 @@ reference, enable topic, NaN and stale input, diagnostics, bad parameters, clean
 from __future__ import annotations
 
 import math
+import os
 import signal
 import time
 from typing import Any
@@ -20,6 +21,17 @@ pytestmark = pytest.mark.system
 
 R0, RR, V = 0.115, 0.200, 5.56 / 3.6
 STATUS = "brake_controller: control"
+ENABLE = "/brake_controller/enable"
+# The test's topics live under a private prefix (remapped in the node), so a stray publisher
+# elsewhere on the same domain cannot mix in.
+PREFIX = f"/brake_io_{os.getpid()}"
+REMAP = [arg for t in (contract.JOINT_STATES, contract.RIG_STATE, contract.BRAKE_COMMAND,
+                       contract.FRICTION_CONDITION, contract.DIAGNOSTICS, ENABLE)
+         for arg in ("-r", f"{t}:={PREFIX}{t}")]
+
+
+def topic(name: str) -> str:
+    return PREFIX + name
 
 
 class FakeRig:
@@ -28,18 +40,20 @@ class FakeRig:
     def __init__(self, ros: Any) -> None:
         self.ros = ros
         node = ros.node("fake_rig")
-        self.joint_pub = node.create_publisher(JointState, contract.JOINT_STATES,
+        self.joint_pub = node.create_publisher(JointState, topic(contract.JOINT_STATES),
                                                contract.STREAM_QOS)
-        self.state_pub = node.create_publisher(RigState, contract.RIG_STATE, contract.STREAM_QOS)
-        self.friction_pub = node.create_publisher(FrictionCondition, contract.FRICTION_CONDITION,
-                                                  contract.LATCHED_QOS)
-        self.enable_pub = node.create_publisher(Bool, "/brake_controller/enable",
+        self.state_pub = node.create_publisher(RigState, topic(contract.RIG_STATE),
+                                               contract.STREAM_QOS)
+        self.friction_pub = node.create_publisher(
+            FrictionCondition, topic(contract.FRICTION_CONDITION), contract.LATCHED_QOS
+        )
+        self.enable_pub = node.create_publisher(Bool, topic(ENABLE),
                                                 contract.COMMAND_QOS)
         self.commands: dict[int, BrakeCommand] = {}
         self.all_commands: list[BrakeCommand] = []
         self.levels: list[tuple[int, str, dict[str, str]]] = []
-        node.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, self._on_cmd, 1000)
-        node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, 100)
+        node.create_subscription(BrakeCommand, topic(contract.BRAKE_COMMAND), self._on_cmd, 1000)
+        node.create_subscription(DiagnosticArray, topic(contract.DIAGNOSTICS), self._on_diag, 100)
         self.seq = 0
 
     def _on_cmd(self, msg: BrakeCommand) -> None:
@@ -91,7 +105,7 @@ class FakeRig:
 
 def start_controller(processes: Any, *extra: str) -> Any:
     params = ["-p", "brake_on_start:=true", "-p", "input_timeout:=0.3",
-              "-p", "diagnostics_period:=0.2", *extra]
+              "-p", "diagnostics_period:=0.2", *REMAP, *extra]
     return processes.start_node("rig_brake", "brake_controller", ros_args=params)
 
 
@@ -192,8 +206,8 @@ def test_bad_parameters_stop_before_publishing(
 ) -> None:
     node = ros.node("bad_param_probe")
     got: list[BrakeCommand] = []
-    node.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, got.append, 10)
-    proc = processes.start_node("rig_brake", "brake_controller", ros_args=args)
+    node.create_subscription(BrakeCommand, topic(contract.BRAKE_COMMAND), got.append, 10)
+    proc = processes.start_node("rig_brake", "brake_controller", ros_args=[*REMAP, *args])
     code = proc.wait(30.0)
     assert code == 2, proc.output()
     assert needle in proc.output()
