@@ -28,8 +28,14 @@ m.advance(1, sc.inputs_at(0.0)); print(time.perf_counter() - t0)
 
 def _start_time(cache_dir: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    r = subprocess.run([sys.executable, "-c", _START], env=env, capture_output=True, text=True,
-                       check=True, timeout=600)
+    r = subprocess.run(
+        [sys.executable, "-c", _START],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    )
     return float(r.stdout.strip().splitlines()[-1])
 
 

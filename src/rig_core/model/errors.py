@@ -8,4 +8,7 @@ class ModelError(Exception):
 
 
 class ParameterError(ModelError, ValueError):
-    """A parameter or scenario file, or an argument, is invalid (message names key, value, range)."""
+    """A parameter or scenario file, or an argument, is invalid.
+
+    The message names the key, the value and the allowed range.
+    """

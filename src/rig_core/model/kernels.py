@@ -458,8 +458,16 @@ def rhs(  # type: ignore[no-untyped-def]
 #: Length of the per-side contribution buffers of fast_jacobian (2 sides x 7 rows, padded).
 N_JBUF = 16
 #: ws entry perturbed by block column j (j < 8); columns 8, 9 are the roller spin rates.
-_JAC_WS = (ck.WS_Z, ck.WS_ROLL, ck.WS_VX, ck.WS_VY, ck.WS_VZ, ck.WS_ROLL_RATE, ck.WS_YAW_RATE,
-           ck.WS_SPIN)
+_JAC_WS = (
+    ck.WS_Z,
+    ck.WS_ROLL,
+    ck.WS_VX,
+    ck.WS_VY,
+    ck.WS_VZ,
+    ck.WS_ROLL_RATE,
+    ck.WS_YAW_RATE,
+    ck.WS_SPIN,
+)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -691,8 +699,7 @@ def spectral_radius(jac, vec, tmp):  # type: ignore[no-untyped-def]
             for r in range(n):
                 vec[r] = tmp[r] / nrm
         est = math.exp(logsum / m) if logsum > -1.0e299 else 0.0
-        if est > rho:
-            rho = est
+        rho = max(rho, est)
     return rho
 
 
@@ -824,7 +831,7 @@ def frame_step(  # type: ignore[no-untyped-def]
             lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
         else:
             rho = spectral_radius(jac, tmpn, tmpn2)
-            n = int(math.ceil(h * rho / mp[M_RHO_TARGET]))
+            n = math.ceil(h * rho / mp[M_RHO_TARGET])
             nsub[0] = n if n > 1 else 1
     n_state = x.shape[0]
     if method == 0:

@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from rig_core.contact import ContactModel
 from rig_core.contact import kernels as ck
-from rig_core.model import kernels as K
+from rig_core.model import kernels as kern
 from rig_core.model.couplings import CouplingArrays, Variant, build_couplings, mass_matrix
 from rig_core.model.errors import ParameterError
 from rig_core.model.layout import (
@@ -64,17 +64,17 @@ AUX_NAMES: tuple[str, ...] = (
 )
 WHEEL_SUMMARY_NAMES: tuple[str, ...] = ("normal_force", "fx", "fy", "adhesion", "creepage_x")
 RECORD_COLUMNS: tuple[str, ...] = (
-    ("time",)
-    + tuple(e.name for e in STATE)
-    + AUX_NAMES
-    + tuple(f"wheel_{k}.{n}" for k in range(4) for n in WHEEL_SUMMARY_NAMES)
+    "time",
+    *(e.name for e in STATE),
+    *AUX_NAMES,
+    *(f"wheel_{k}.{n}" for k in range(4) for n in WHEEL_SUMMARY_NAMES),
 )
 _FRICTION_CODES = frozenset(int(c) for c in FrictionCondition)
 _FAULT_TEXT = {
-    K.FAULT_NAN: "non-finite state (integration blew up)",
-    K.FAULT_PENETRATION: "runaway wheel-roller penetration",
-    K.FAULT_DISPLACEMENT: "body displacement beyond the fault limit",
-    K.FAULT_ROTATION: "body rotation beyond the small-rotation limit",
+    kern.FAULT_NAN: "non-finite state (integration blew up)",
+    kern.FAULT_PENETRATION: "runaway wheel-roller penetration",
+    kern.FAULT_DISPLACEMENT: "body displacement beyond the fault limit",
+    kern.FAULT_ROTATION: "body rotation beyond the small-rotation limit",
 }
 
 
@@ -125,7 +125,8 @@ class RigModel:
         n = p.i("integration.steps_per_frame") if steps_per_frame is None else int(steps_per_frame)
         if not (1e-7 <= h <= 1e-3) or not 1 <= n <= 100000:
             raise ParameterError(
-                f"step_size = {h!r} must be in [1e-7, 1e-3] s and steps_per_frame = {n!r} in [1, 1e5]"
+                f"step_size = {h!r} must be in [1e-7, 1e-3] s and "
+                f"steps_per_frame = {n!r} in [1, 1e5]"
             )
         self._h = h
         self._n = n
@@ -146,26 +147,26 @@ class RigModel:
         self._R = float(cm.config.roller_radius)
         self._b0 = float(cm.config.contact_half_distance)
 
-        mp = np.zeros(K.N_MP)
-        mp[K.M_G] = p.f("gravity")
-        mp[K.M_I_SPIN] = p.vec3("bodies.wheelset.inertia")[1]
-        mp[K.M_I_ROLLER] = p.f("bodies.roller.spin_inertia")
-        mp[K.M_C_ROLLER] = p.f("bodies.roller.bearing_damping")
-        mp[K.M_KP] = p.f("drive.kp")
-        mp[K.M_KI] = p.f("drive.ki")
-        mp[K.M_TMAX] = p.f("drive.torque_limit")
-        mp[K.M_BRAKE_REG] = p.f("brake.regularisation_speed")
-        mp[K.M_R_ROLLER] = self._R
-        mp[K.M_R0] = self._r0
-        mp[K.M_B0] = self._b0
-        mp[K.M_GAMMA] = 1.0 + 1.0 / math.sqrt(2.0)
-        mp[K.M_MAXPEN] = p.f("faults.max_penetration")
-        mp[K.M_MAXDISP] = p.f("faults.max_displacement")
-        mp[K.M_MAXROT] = p.f("faults.max_rotation")
-        mp[K.M_CONTACT_ON] = 1.0 if contact_enabled else 0.0
-        mp[K.M_N_POINTS] = float(cm.n_points)
-        mp[K.M_RHO_TARGET] = 2.5  # RK4 real-axis stability limit is 2.785
-        mp[K.M_DRIVE_ON] = 1.0 if drive_enabled else 0.0
+        mp = np.zeros(kern.N_MP)
+        mp[kern.M_G] = p.f("gravity")
+        mp[kern.M_I_SPIN] = p.vec3("bodies.wheelset.inertia")[1]
+        mp[kern.M_I_ROLLER] = p.f("bodies.roller.spin_inertia")
+        mp[kern.M_C_ROLLER] = p.f("bodies.roller.bearing_damping")
+        mp[kern.M_KP] = p.f("drive.kp")
+        mp[kern.M_KI] = p.f("drive.ki")
+        mp[kern.M_TMAX] = p.f("drive.torque_limit")
+        mp[kern.M_BRAKE_REG] = p.f("brake.regularisation_speed")
+        mp[kern.M_R_ROLLER] = self._R
+        mp[kern.M_R0] = self._r0
+        mp[kern.M_B0] = self._b0
+        mp[kern.M_GAMMA] = 1.0 + 1.0 / math.sqrt(2.0)
+        mp[kern.M_MAXPEN] = p.f("faults.max_penetration")
+        mp[kern.M_MAXDISP] = p.f("faults.max_displacement")
+        mp[kern.M_MAXROT] = p.f("faults.max_rotation")
+        mp[kern.M_CONTACT_ON] = 1.0 if contact_enabled else 0.0
+        mp[kern.M_N_POINTS] = float(cm.n_points)
+        mp[kern.M_RHO_TARGET] = 2.5  # RK4 real-axis stability limit is 2.785
+        mp[kern.M_DRIVE_ON] = 1.0 if drive_enabled else 0.0
         self._mp = mp
         self._mass6 = mass_matrix(p)
         self._pmap = position_map()
@@ -178,7 +179,7 @@ class RigModel:
                 if i >= 0:
                     qb[i], qg[i], qk[i] = b, g, 1 if g >= 3 else 0
         self._qbody, self._qgen, self._qkind = qb, qg, qk
-        fidx = np.zeros((2, K.N_FAST), dtype=np.int64)
+        fidx = np.zeros((2, kern.N_FAST), dtype=np.int64)
         for w, body in enumerate(("wheelset_front", "wheelset_rear")):
             fidx[w] = [
                 STATE_INDEX[f"{body}.z"],
@@ -206,24 +207,24 @@ class RigModel:
             cload=z((4, ck.N_LOAD)),
             ccont=z((4, MAX_POINTS_PER_WHEEL, N_CONTACT_FIELDS)),
             troll=z(4),
-            aux=z(K.N_AUX),
+            aux=z(kern.N_AUX),
             ma=z(6),
             mb=z(6),
         )
-        self._tacc = np.zeros(K.N_PHASES, dtype=np.int64)
-        self._jac = z((2, K.N_FAST, K.N_FAST))
-        self._lu = z((2, K.N_FAST, K.N_FAST))
-        self._piv = np.zeros((2, K.N_FAST), dtype=np.int64)
+        self._tacc = np.zeros(kern.N_PHASES, dtype=np.int64)
+        self._jac = z((2, kern.N_FAST, kern.N_FAST))
+        self._lu = z((2, kern.N_FAST, kern.N_FAST))
+        self._piv = np.zeros((2, kern.N_FAST), dtype=np.int64)
         self._nsub = np.ones(1, dtype=np.int64)
-        self._s = [z(K.N_FAST), z(K.N_FAST), z(K.N_JBUF), z(K.N_JBUF)] + [
+        self._s = [z(kern.N_FAST), z(kern.N_FAST), z(kern.N_JBUF), z(kern.N_JBUF)] + [
             z(N_STATE) for _ in range(10)
         ]
         self._wrow = np.zeros(4, dtype=np.int64)
         self._custom_rows = np.full(4, self._contact.dry_row, dtype=np.int64)
-        self._inp_buf = z((1, K.N_INP))
+        self._inp_buf = z((1, kern.N_INP))
         self._wrow_buf = np.zeros((1, 4), dtype=np.int64)
         self._norec = z((0, len(RECORD_COLUMNS)))
-        self._summ = z((4, K.N_WHEEL_SUMMARY))
+        self._summ = z((4, kern.N_WHEEL_SUMMARY))
         self._jac_interval = p.i("integration.jacobian_interval")
         self._timing_interval = p.i("integration.timing_sample_interval")
         self._act_idx = -1.0
@@ -444,16 +445,16 @@ class RigModel:
 
     def _fill_inputs(self, inputs: PlantInputs, row: FloatArray, t: float) -> None:
         row[:] = 0.0
-        row[K.I_BRAKE : K.I_BRAKE + 2] = inputs.brake_torque
-        row[K.I_OMEGA_SET] = inputs.roller_speed_setpoint / self._R
+        row[kern.I_BRAKE : kern.I_BRAKE + 2] = inputs.brake_torque
+        row[kern.I_OMEGA_SET] = inputs.roller_speed_setpoint / self._R
         if inputs.external_force is not None:
-            row[K.I_EXT : K.I_EXT + 3 * N_BODIES] = np.asarray(inputs.external_force).ravel()
-        row[K.I_ACT_IDX] = self._act_idx
+            row[kern.I_EXT : kern.I_EXT + 3 * N_BODIES] = np.asarray(inputs.external_force).ravel()
+        row[kern.I_ACT_IDX] = self._act_idx
         if self._scenario is not None and self._scenario.actuator is not None:
             a = self._scenario.actuator
-            row[K.I_ACT_K] = a.stiffness
-            row[K.I_ACT_C] = a.damping
-            row[K.I_ACT_SET] = self._act_base + a.setpoint(t)
+            row[kern.I_ACT_K] = a.stiffness
+            row[kern.I_ACT_C] = a.damping
+            row[kern.I_ACT_SET] = self._act_base + a.setpoint(t)
 
     def _fill_rows(self, inputs: PlantInputs, rows: IntArray) -> None:
         dry, wet = self._contact.dry_row, self._contact.wet_row
@@ -537,7 +538,7 @@ class RigModel:
         sampled = (self._frame + n - 1) // ti - (self._frame - 1) // ti > 0
         if sampled:
             self._tacc[:] = 0
-        done, code = K.run_frames(
+        done, code = kern.run_frames(
             self._method,
             self._x,
             n,
@@ -564,7 +565,7 @@ class RigModel:
                 self._phase_ns = {
                     ph: int(self._tacc[i]) // n_samples for i, ph in enumerate(TIMING_PHASES)
                 }
-        if code != K.FAULT_NONE:
+        if code != kern.FAULT_NONE:
             self._healthy = False
             self._fault = (
                 f"{_FAULT_TEXT.get(int(code), 'fault')} at t = "
@@ -575,7 +576,7 @@ class RigModel:
 
     def _eval_output(self, inp: FloatArray) -> None:
         s = self._s
-        K.rhs(self._x, s[12], inp, *self._args[:37], False, True)
+        kern.rhs(self._x, s[12], inp, *self._args[:37], False, True)
 
     def advance(self, n_frames: int, inputs: PlantInputs) -> FrameOutput:
         """Advance n_frames output frames with ``inputs`` held; report the last frame.
@@ -591,7 +592,7 @@ class RigModel:
             return self._last_out
         n = int(n_frames)
         if self._inp_buf.shape[0] < n:
-            self._inp_buf = np.zeros((n, K.N_INP))
+            self._inp_buf = np.zeros((n, kern.N_INP))
             self._wrow_buf = np.zeros((n, 4), dtype=np.int64)
         inp = self._inp_buf[:n]
         rows = self._wrow_buf[:n]
@@ -607,7 +608,7 @@ class RigModel:
             ):
                 a = self._scenario.actuator
                 for f in range(1, n):
-                    inp[f, K.I_ACT_SET] = self._act_base + a.setpoint(
+                    inp[f, kern.I_ACT_SET] = self._act_base + a.setpoint(
                         self.sim_time + f * self.frame_period
                     )
         self._run(inp, rows, self._norec)
@@ -634,7 +635,7 @@ class RigModel:
 
         Inputs of a frame are the scenario's inputs at the frame's start time.
         """
-        inp = np.zeros((n, K.N_INP))
+        inp = np.zeros((n, kern.N_INP))
         rows = np.zeros((n, 4), dtype=np.int64)
         t = (first_frame + np.arange(n)) * self.frame_period
         for f in range(n):
@@ -663,8 +664,8 @@ class RigModel:
             sim_time=seq * self.frame_period,
             wheelset_speed=om_w,
             roller_speed=om_r,
-            wheelset_torque=aux[K.A_BRAKE : K.A_BRAKE + 2].copy(),
-            roller_torque=aux[K.A_DRIVE : K.A_DRIVE + 4].copy(),
+            wheelset_torque=aux[kern.A_BRAKE : kern.A_BRAKE + 2].copy(),
+            roller_torque=aux[kern.A_DRIVE : kern.A_DRIVE + 4].copy(),
             roller_surface_speed=surf,
             wheelset_slip=slip,
             wheelset_lateral=np.array([x[iy[0]], x[iy[1]]]),

@@ -93,7 +93,7 @@ def run_scenario(
     model = RigModel(
         params=params if params is not None else load_parameters(), variant=variant, scenario=sc
     )
-    n_total = int(round((sc.duration if duration is None else duration) / model.frame_period))
+    n_total = round((sc.duration if duration is None else duration) / model.frame_period)
     data = np.full((n_total, len(RECORD_COLUMNS)), np.nan)
     wall = 0.0
     t_start = time.perf_counter()

@@ -188,7 +188,8 @@ def parse_scenario(name: str, tree: Mapping[str, Any]) -> Scenario:
             raise ParameterError(f"scenario {name}: forces[{i}] needs body, start, duration, force")
         if f["body"] not in BODY_NAMES:
             raise ParameterError(
-                f"scenario {name}: forces[{i}].body = {f['body']!r}; allowed: {', '.join(BODY_NAMES)}"
+                f"scenario {name}: forces[{i}].body = {f['body']!r}; "
+                f"allowed: {', '.join(BODY_NAMES)}"
             )
         vec = f["force"]
         if not isinstance(vec, list) or len(vec) != 3:

@@ -55,13 +55,14 @@ def test_braking_schedule():
     r = load_scenario("critical_speed_rundown")
     assert r.speed_at(1.0) == pytest.approx((67 - 3) / 3.6, rel=1e-3)
     f = load_scenario("lateral_850_front").inputs_at(1.0).external_force
+    assert f is not None
     assert f[4, 1] == 850.0 and f[5, 1] == 0.0
 
 
 def test_bad_scenario_messages():
     with pytest.raises(ParameterError, match="duration = -1"):
         parse_scenario("x", {"duration": -1, "speed": {"initial": 1.0}})
-    with pytest.raises(ParameterError, match="forces\\[0\\].body"):
+    with pytest.raises(ParameterError, match=r"forces\[0\]\.body"):
         parse_scenario(
             "x",
             {

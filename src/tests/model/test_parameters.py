@@ -55,15 +55,15 @@ def test_out_of_range_value_names_key_value_and_range():
 def test_unknown_missing_and_unsourced_keys_fail():
     t1 = _tree()
     t1["primary"]["kq"] = {"value": 1.0, "unit": "-", "source": "x"}
-    with pytest.raises(ParameterError, match="unknown parameter key.*primary.kq"):
+    with pytest.raises(ParameterError, match=r"unknown parameter key.*primary\.kq"):
         parse_parameters(t1)
     t2 = _tree()
     del t2["drive"]["kp"]
-    with pytest.raises(ParameterError, match="missing parameter key.*drive.kp"):
+    with pytest.raises(ParameterError, match=r"missing parameter key.*drive\.kp"):
         parse_parameters(t2)
     t3 = copy.deepcopy(_tree())
     t3["gravity"]["source"] = ""
-    with pytest.raises(ParameterError, match="gravity.*source"):
+    with pytest.raises(ParameterError, match=r"gravity.*source"):
         parse_parameters(t3)
 
 
@@ -71,5 +71,5 @@ def test_bad_file_path_and_replace(params, tmp_path):
     with pytest.raises(ParameterError, match="cannot read"):
         load_parameters(tmp_path / "none.yaml")
     assert params.replace(primary__kz=2e6).f("primary.kz") == 2e6
-    with pytest.raises(ParameterError, match="primary.kz"):
+    with pytest.raises(ParameterError, match=r"primary\.kz"):
         params.replace(primary__kz=1e12)

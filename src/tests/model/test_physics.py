@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rig_core.model import RigModel, load_scenario
-from rig_core.model.couplings import build_couplings, mass_matrix, nominal_cg
+from rig_core.model.couplings import build_couplings, mass_matrix
 from rig_core.model.layout import BODY_NAMES, N_Q, STATE_INDEX, V0, position_map
 from rig_core.model.run import run_scenario
 from rig_core.model.scenarios import parse_scenario
@@ -152,7 +152,6 @@ def _energy(p, cp, x):
     """Kinetic + gravity + elastic energy of the suspension (no contact, no dampers)."""
     pm = position_map()
     m6 = mass_matrix(p)
-    cg = nominal_cg(p)
     P6 = np.zeros((6, 6))
     V6 = np.zeros((6, 6))
     for b in range(6):
