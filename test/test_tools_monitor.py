@@ -91,12 +91,17 @@ def test_monitor_flags_a_stall_and_goes_stale_when_the_plant_stops(
     assert "no sample for" in stale[0][3]
 
     summary = json.loads(summary_path.read_text())
-    published = json.loads(log.read_text())["counts"]
+    last = json.loads(log.read_text())["last_sequence"]
     frame = summary["streams"]["sim_frame"]
     assert frame["period_max_ns"] >= 0.4e9
-    assert frame["samples"] == published["/rig/step_timing"]
-    assert frame["samples_lost"] == 0 and frame["resets"] == 0
-    assert summary["streams"]["/rig/state"]["samples"] == published["/rig/state"]
+    # every frame from the first one the monitor saw (discovery may hide the first few) to the
+    # last one published, none lost
+    assert frame["last_sequence"] == last and frame["resets"] == 0
+    assert frame["first_sequence"] <= 100
+    assert frame["samples_lost"] == 0
+    assert frame["samples"] == last - frame["first_sequence"] + 1
+    state = summary["streams"]["/rig/state"]
+    assert state["samples"] == last - state["first_sequence"] + 1 and state["samples_lost"] == 0
     assert summary["streams"]["/rig/joint_states"]["samples_lost"] == 0
     assert summary["streams"]["controller"]["samples"] == 0  # no controller ran
     assert summary["real_time_factor"]["run"] is not None

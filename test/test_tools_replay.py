@@ -8,7 +8,6 @@ that of the first tenth.
 
 from __future__ import annotations
 
-import re
 import signal
 import sys
 import time
@@ -80,9 +79,9 @@ def test_replay_reproduces_the_timing_with_rate_offset_selection_remap_and_clock
     node = ros.node("replay_probe")
     node.create_subscription(
         RigState, "/replayed/state",
-        lambda m: arrivals.append((time.monotonic_ns(), int(m.sequence))), contract.STREAM_QOS,
+        lambda m: arrivals.append((time.monotonic_ns(), int(m.sequence))), 5000,
     )
-    node.create_subscription(JointState, contract.JOINT_STATES, joints.append, contract.STREAM_QOS)
+    node.create_subscription(JointState, contract.JOINT_STATES, joints.append, 5000)
     node.create_subscription(
         Clock, contract.CLOCK, lambda m: clocks.append(contract.stamp_to_ns(m.clock)),
         contract.CLOCK_QOS,
@@ -126,80 +125,96 @@ def test_replay_drives_the_controller_to_the_same_commands(
 ) -> None:
     """Record a run of the real brake controller, replay its inputs into a fresh one.
 
-    The stand-in plant pauses after 0.1 s for 2.5 s: the controller's first frames pay its
-    JIT warm-up, the pause makes it go stale and reset its law, and from the first frame after
-    the pause both controllers start from the same state. Commands are compared from there.
+    Each controller is warmed up first (its first frames pay the JIT compilation, during which
+    it drops input), then left without input until it goes stale and resets its law; so both
+    start the compared run from the same state.
     """
     from rig_msgs.msg import BrakeCommand
     from rig_tools import contract
 
+    n_frames = 600
     controller_args = [
         "--params-file",
         str(Path(__import__("ament_index_python").get_package_share_directory("rig_brake"))
             / "config" / "brake_controller.yaml"),
         # brake from the first frame; a roller radius that puts the stand-in's slip (about 5 %)
         # below the 10 % reference, so the PI law ramps the torque up
-        "-p", "brake_on_start:=true", "-p", "roller_radius:=0.1215", "-p", "input_timeout:=0.3",
+        "-p", "brake_on_start:=true", "-p", "roller_radius:=0.1215", "-p", "input_timeout:=1.0",
     ]
     node = ros.node("command_probe")
+    commands: dict[int, Any] = {}
+    node.create_subscription(
+        BrakeCommand, contract.BRAKE_COMMAND,
+        lambda c: commands.setdefault(contract.stamp_to_ns(c.header.stamp), c), 5000,
+    )
 
-    def controller_ready() -> bool:
-        return node.count_publishers(contract.BRAKE_COMMAND) >= 1
+    def start_warm_controller(name: str) -> Any:
+        ctl = processes.start_node("rig_brake", "brake_controller", name=name,
+                                   ros_args=controller_args)
+        assert ros.spin_until(lambda: node.count_publishers(contract.BRAKE_COMMAND) >= 1, 20.0)
+        ros.spin_for(1.0)
+        return ctl
 
-    # 1. the recorded run: stand-in plant -> brake_controller, all recorded
+    def play(bag: Path, offset_s: float = 0.0) -> None:
+        replay = processes.start_node(
+            "rig_tools", "replay", name=f"replay_{time.monotonic_ns()}",
+            ros_args=["-p", f"bag:={bag}", "-p", "topics:=[/rig/joint_states, /rig/state]",
+                      "-p", "wait_for_subscribers:=1", "-p", f"start_offset_s:={offset_s}"],
+        )
+        deadline = time.monotonic() + 40.0
+        while replay.alive() and time.monotonic() < deadline:
+            ros.spin_for(0.05)
+        assert replay.wait(1.0) == 0, replay.output()
+
+    def wait_stale(ctl: Any, count: int) -> None:
+        assert ros.spin_until(lambda: ctl.output().count("stale:") >= count, 10.0), ctl.output()
+
+    # 1. the recorded run: warm controller, stand-in plant, everything recorded
+    first = start_warm_controller("controller_1")
+    warm = processes.start(
+        [sys.executable, PUBLISHER, "--frames", "100", "--rate", "250",
+         "--wait-state-subscribers", "1", "--wait-joint-subscribers", "1"], name="warm_up",
+    )
+    assert warm.wait(60.0) == 0, warm.output()
+    wait_stale(first, 1)
     out = tmp_path / "run"
     rec = processes.start_node("rig_tools", "recorder", name="recorder",
                                ros_args=["-p", f"output:={out}"])
-    first = processes.start_node("rig_brake", "brake_controller", name="controller_1",
-                                 ros_args=controller_args)
-    assert ros.spin_until(controller_ready, 20.0), first.output()
-    ros.spin_for(1.5)
+    assert ros.spin_until(lambda: "recording" in rec.output(), 20.0), rec.output()
+    ros.spin_for(1.0)
     pub = processes.start(
-        [sys.executable, PUBLISHER, "--frames", "700", "--rate", "250", "--wait-subscribers", "1",
-         "--wait-state-subscribers", "2", "--wait-joint-subscribers", "2",
-         "--stall-at", "0.1", "--stall-for", "2.5"],
+        [sys.executable, PUBLISHER, "--frames", str(n_frames), "--rate", "250",
+         "--wait-subscribers", "1", "--wait-state-subscribers", "2",
+         "--wait-joint-subscribers", "2"],
         name="publisher",
     )
-    assert pub.wait(60.0) == 0, pub.output()
-    time.sleep(0.5)
+    while pub.alive():
+        ros.spin_for(0.05)
+    assert pub.wait(1.0) == 0, pub.output()
+    ros.spin_for(0.5)
     assert first.stop(signal.SIGINT) == 0, first.output()
     assert rec.stop(signal.SIGINT) == 0, rec.output()
-    match = re.search(r"stall at seq (\d+)", pub.output())
-    assert match, pub.output()
-    resume_ns = int(match.group(1)) * MS  # stamp of the first frame after the pause
-    assert "stale" in first.output(), "the pause did not reset the controller"
     recorded = {
         stamp_ns(c): c for _, c in read_messages(segment_files(out))["/rig/brake_command"]
-        if resume_ns <= stamp_ns(c) <= 700 * MS  # answers to frames, not watchdog outputs
+        if stamp_ns(c) <= n_frames * MS  # answers to frames, not watchdog outputs
     }
-    assert len(recorded) > 500, f"only {len(recorded)} commands recorded"
-    assert max(max(c.torque) for c in recorded.values()) > 0.0, "the law never braked"
+    assert len(recorded) >= n_frames - 50, f"only {len(recorded)} commands recorded"
+    assert max(max(c.torque) for c in recorded.values()) > 1.0, "the law never braked"
 
-    # 2. replay the plant topics into a fresh controller and collect its answers here
-    replayed: dict[int, Any] = {}
-    node.create_subscription(
-        BrakeCommand, contract.BRAKE_COMMAND,
-        lambda c: replayed.setdefault(contract.stamp_to_ns(c.header.stamp), c), 100,
-    )
-    second = processes.start_node("rig_brake", "brake_controller", name="controller_2",
-                                  ros_args=controller_args)
-    assert ros.spin_until(controller_ready, 20.0), second.output()
-    ros.spin_for(1.5)
-    replay = processes.start_node(
-        "rig_tools", "replay",
-        ros_args=["-p", f"bag:={out}", "-p", "topics:=[/rig/joint_states, /rig/state]",
-                  "-p", "wait_for_subscribers:=1"],
-    )
-    deadline = time.monotonic() + 40.0
-    while replay.alive() and time.monotonic() < deadline:
-        ros.spin_for(0.05)
+    # 2. a fresh controller, warmed up on the recording, reset, then driven by it
+    second = start_warm_controller("controller_2")
+    play(out, offset_s=2.0)  # the last frames only: enough to compile
+    wait_stale(second, 1)
+    commands.clear()
+    play(out)
     ros.spin_for(0.5)
-    assert replay.wait(1.0) == 0, replay.output()
     second.stop(signal.SIGINT)
 
-    missing = sorted(set(recorded) - set(replayed))
+    missing = sorted(set(recorded) - set(commands))
     assert not missing, f"{len(missing)} recorded commands not reproduced, e.g. {missing[:5]}"
     for stamp, c in recorded.items():
-        r = replayed[stamp]
-        assert list(r.torque) == list(c.torque), f"stamp {stamp}: {r.torque} != {c.torque}"
+        r = commands[stamp]
+        assert list(r.torque) == list(c.torque), (
+            f"stamp {stamp}: {r.torque} != {c.torque}\n{second.output()[-2000:]}"
+        )
         assert r.enable == c.enable and r.command_type == c.command_type

@@ -34,6 +34,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
@@ -100,6 +101,11 @@ class TimingMonitor(Node):
         self.expect_real_time = declare_bool(
             self, "expect_real_time", True,
             "grade the real-time factor (false for fast or lockstep runs)",
+        )
+        history_depth = declare_int(
+            self, "history_depth", 1000,
+            "reader history per topic, so a busy interpreter does not drop samples that the "
+            "monitor would then count as lost", low=1, high=1_000_000,
         )
         self.summary_path = declare_str(
             self, "summary_path", "timing_summary.json",
@@ -169,13 +175,16 @@ class TimingMonitor(Node):
         self.summary_pub = self.create_publisher(
             DiagnosticStatus, contract.TIMING_SUMMARY, contract.COMMAND_QOS
         )
-        qos = contract.STREAM_QOS
+        qos = QoSProfile(
+            reliability=contract.STREAM_QOS.reliability,
+            durability=contract.STREAM_QOS.durability,
+            history=HistoryPolicy.KEEP_LAST,
+            depth=max(contract.STREAM_QOS.depth, history_depth),
+        )
         self.create_subscription(StepTiming, contract.STEP_TIMING, self._on_timing, qos)
         self.create_subscription(RigState, contract.RIG_STATE, self._on_state, qos)
         self.create_subscription(JointState, contract.JOINT_STATES, self._on_joints, qos)
-        self.create_subscription(
-            BrakeCommand, contract.BRAKE_COMMAND, self._on_command, contract.COMMAND_QOS
-        )
+        self.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, self._on_command, qos)
         self.create_timer(check_period, self._check)
 
     @staticmethod

@@ -189,6 +189,8 @@ class StreamSummary:
     latency_max_ns: int | None
     age_ns: int | None  # clock time since the last sample
     resets: int
+    first_sequence: int | None = None  # of the run (since the last reset), if sequenced
+    last_sequence: int | None = None
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -224,6 +226,7 @@ class StreamStats:
         self._int_lost = 0
         self._last_t: int | None = None
         self._last_seq: int | None = None
+        self._first_seq: int | None = None
         self._last_arrival: int | None = None
 
     def reset(self) -> None:
@@ -268,6 +271,8 @@ class StreamStats:
                     self._lost += gap
                     self._int_lost += gap
             self._last_seq = seq
+            if self._first_seq is None:
+                self._first_seq = seq
 
         late: int | None = None
         if self._last_t is not None:
@@ -337,6 +342,8 @@ class StreamStats:
             latency_max_ns=latency.max if latency.n else None,
             age_ns=self.age_ns(),
             resets=self.resets,
+            first_sequence=self._first_seq,
+            last_sequence=self._last_seq,
         )
 
 

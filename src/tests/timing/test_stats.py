@@ -125,6 +125,7 @@ def test_sequence_gaps_count_lost_samples() -> None:
         stats.record(sequence=seq)
     s = stats.summary()
     assert s.samples_lost == 3 + 1
+    assert (s.first_sequence, s.last_sequence) == (1, 11)
     assert s.lost_percent == pytest.approx(100.0 * 4 / 11)
     # the period across the gap of 3 lost frames is 4 ms, above the 2 ms deadline
     assert s.deadline_misses == 1
@@ -143,6 +144,7 @@ def test_time_going_backwards_or_sequence_restart_resets() -> None:
     stats.record(t_ns=52 * MS, sequence=1)  # a new run of the publisher
     s = stats.summary()
     assert s.resets == 2 and s.samples == 1 and s.samples_lost == 0
+    assert (s.first_sequence, s.last_sequence) == (1, 1)
 
 
 def test_interval_scope_covers_only_samples_since_end_interval() -> None:
