@@ -148,7 +148,8 @@ def test_closed_loop_run_recording_matches_the_wire(
     node = ros.node("witness")
     from rig_tools import contract
 
-    node.create_subscription(RigState, contract.RIG_STATE, witness.append, contract.STREAM_QOS)
+    # a deep history: the witness must not drop what it is the witness of
+    node.create_subscription(RigState, contract.RIG_STATE, witness.append, 5000)
     ros.spin_for(2.0)  # discovery of recorder, controller and witness
     sim = processes.start_node(
         "rig_sim", "rig_sim_node",
@@ -188,8 +189,10 @@ def test_closed_loop_run_recording_matches_the_wire(
     # what the witness saw on the wire is in the bag, field for field
     assert witness, "the witness received no state"
     by_seq = {int(s.sequence): s for _, s in states}
-    seen = [w for w in witness if int(w.sequence) >= first]
-    assert len(seen) > n_frames // 2, f"the witness saw only {len(seen)} of {n_frames} frames"
+    start = max(first, int(witness[0].sequence))
+    seen = [w for w in witness if int(w.sequence) >= start]
+    assert start <= 100, f"the witness started only at frame {start}"
+    assert [int(w.sequence) for w in seen] == list(range(start, n_frames + 1))
     for w in seen:
         r = by_seq[int(w.sequence)]
         assert stamp_ns(r) == contract.stamp_to_ns(w.header.stamp)
