@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -19,6 +18,7 @@ import numpy.typing as npt
 from rig_core.contact import ContactModel
 from rig_core.contact import kernels as ck
 from rig_core.model import kernels as kern
+from rig_core.model.contact_cache import default_contact
 from rig_core.model.couplings import CouplingArrays, Variant, build_couplings, mass_matrix
 from rig_core.model.errors import ParameterError
 from rig_core.model.layout import (
@@ -131,11 +131,7 @@ class RigModel:
         self._h = h
         self._n = n
         self._method = 0 if variant == "realtime" else 1
-        cm = (
-            contact
-            if contact is not None
-            else ContactModel.from_config(n_points=1 if variant == "realtime" else 3)
-        )
+        cm = contact if contact is not None else default_contact(1 if variant == "realtime" else 3)
         self._contact = _Contact(
             model=cm,
             prm_tab=np.ascontiguousarray(cm.params, dtype=float).copy(),
@@ -682,4 +678,4 @@ def dof_names() -> tuple[str, ...]:
     return tuple(f"{b}.{d}" for b in BODY_NAMES for d in BODY_DOFS[b])
 
 
-_ = (GENERALIZED, V0, Literal)
+_ = (GENERALIZED, V0)
