@@ -7,7 +7,8 @@ is stored once as ``.npz`` under ``__pycache__/contact_tables`` next to this fil
 numba's cache), keyed by a SHA-256 of the configuration's repr, the point count, the source
 text of ``rig_core.contact`` and the numpy version: a changed ``contact.yaml`` or contact code
 gives a new key. The arrays are bitwise the ones the builder returns (npz stores float64
-exactly). Any problem with the cache directory falls back to building in memory.
+exactly). Any problem with the cache directory falls back to building in memory. The
+environment variable ``RIG_CORE_CONTACT_CACHE_DIR`` overrides the directory (benchmarks).
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ _MEMORY_MAX = 8
 
 
 def _cache_dir() -> Path:
+    env = os.environ.get("RIG_CORE_CONTACT_CACHE_DIR")
+    if env:
+        return Path(env)
     return Path(__file__).resolve().parent / "__pycache__" / "contact_tables"
 
 
