@@ -114,7 +114,7 @@ def body_kinematics(x, pmap, P6, V6):  # type: ignore[no-untyped-def]
                 V6[b, g] = 0.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _point_disp_vel(P6, V6, b, pts, e, out):  # type: ignore[no-untyped-def]
     """Displacement out[0:3] and velocity out[3:6] of point pts[e] (offset) on body b."""
     if b < 0:
@@ -138,7 +138,7 @@ def _point_disp_vel(P6, V6, b, pts, e, out):  # type: ignore[no-untyped-def]
     out[5] = V6[b, 2] + wx * py - wy * px
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _apply_at(F6, b, pts, e, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
     """Add sign * (force at offset pts[e]) to body b's generalized force."""
     if b < 0:
