@@ -81,6 +81,8 @@ SAFE_OUTPUTS = ("release", "hold")
 # Levels as ints (diagnostic_msgs gives bytes constants; rig_tools.diagnostics.status takes ints).
 OK, WARN, ERROR = 0, 1, 2
 _STATE_CACHE = 256  # RigState stamps kept for pairing
+_MAX_PENDING = 16  # commands waiting for their RigState
+_STATES_GONE_NS = 500_000_000  # no RigState for 0.5 s: answer at once, state_sequence 0
 
 
 @dataclass
@@ -112,7 +114,8 @@ class BrakeControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._states: OrderedDict[int, tuple[int, bool]] = OrderedDict()
-        self._pending: _Pending | None = None
+        self._pending: OrderedDict[int, _Pending] = OrderedDict()
+        self._last_state_rx_ns: int | None = None  # monotonic receipt of the last RigState
         self._index: tuple[list[int], list[int]] | None = None
         self._index_names: tuple[str, ...] = ()
         self._last_stamp_ns: int | None = None
@@ -289,11 +292,11 @@ class BrakeControllerNode(Node):
         if len(self._states) > _STATE_CACHE:
             self._states.popitem(last=False)
         self._plant_healthy = bool(msg.healthy)
-        pending = self._pending
-        if pending is not None and pending.stamp_ns == stamp_ns:
+        self._last_state_rx_ns = time.monotonic_ns()
+        pending = self._pending.pop(stamp_ns, None)
+        if pending is not None:
             pending.msg.state_sequence = int(msg.sequence)
             self._publish(pending.msg)
-            self._pending = None
 
     def _joint_index(self, names: list[str]) -> tuple[list[int], list[int]] | None:
         key = tuple(names)
@@ -310,7 +313,7 @@ class BrakeControllerNode(Node):
 
     def _on_joint_state(self, msg: JointState) -> None:
         t0 = time.perf_counter_ns()
-        self._flush_pending()
+        self._flush_pending(older_than=self._pairing_timeout)
         stamp_ns = stamp_to_ns(msg.header.stamp)
         self._last_input_ns = time.monotonic_ns()
         index = self._joint_index(list(msg.name))
@@ -368,10 +371,17 @@ class BrakeControllerNode(Node):
         cmd.compute_time_ns = min(elapsed, 2**32 - 1)
         self._compute_ns_last = elapsed
         self._compute_ns_max = max(self._compute_ns_max, elapsed)
-        if state is not None or self._pairing_timeout == 0.0:
+        now = time.monotonic_ns()
+        states_flowing = (
+            self._last_state_rx_ns is not None and now - self._last_state_rx_ns < _STATES_GONE_NS
+        )
+        if state is not None or self._pairing_timeout == 0.0 or not states_flowing:
             self._publish(cmd)
         else:
-            self._pending = _Pending(cmd, stamp_ns, time.monotonic_ns())
+            # Wait (at most state_pairing_timeout) for the RigState of this stamp.
+            self._pending[stamp_ns] = _Pending(cmd, stamp_ns, now)
+            while len(self._pending) > _MAX_PENDING:
+                self._publish_unpaired(self._pending.popitem(last=False)[1])
 
     def _fill_safe(self, cmd: BrakeCommand) -> None:
         """The configured safe output: release (zero torque, law reset) or hold."""
@@ -391,17 +401,25 @@ class BrakeControllerNode(Node):
         self._pub.publish(cmd)
         self._counts["commands"] += 1
 
-    def _flush_pending(self) -> None:
-        if self._pending is not None:
-            self._counts["unpaired"] += 1
-            self._publish(self._pending.msg)
-            self._pending = None
+    def _publish_unpaired(self, pending: _Pending) -> None:
+        self._counts["unpaired"] += 1
+        self._publish(pending.msg)
+
+    def _flush_pending(self, *, older_than: float) -> None:
+        """Publish (with state_sequence 0) the commands that waited longer than ``older_than``."""
+        if not self._pending:
+            return
+        limit = time.monotonic_ns() - older_than * 1e9
+        while self._pending:
+            first = next(iter(self._pending.values()))
+            if first.made_ns > limit:
+                break
+            self._publish_unpaired(self._pending.popitem(last=False)[1])
 
     # --- watchdog and diagnostics --------------------------------------------------------
     def _on_watchdog(self) -> None:
         now = time.monotonic_ns()
-        if self._pending is not None and now - self._pending.made_ns > self._pairing_timeout * 1e9:
-            self._flush_pending()
+        self._flush_pending(older_than=self._pairing_timeout)
         # A late tick means this process was starved: joint states may be queued unread, so
         # no stale verdict on this tick (it would be a false alarm that resets the law).
         late_ns = (self._watchdog_period + self._input_timeout / 2) * 1e9
