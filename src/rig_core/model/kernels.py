@@ -399,7 +399,7 @@ def rhs(  # type: ignore[no-untyped-def]
     mb,
     tacc,
     timing,
-    output=False,
+    output,
 ):
     """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing.
 
@@ -557,13 +557,14 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
         _fill_ws(P6, V6, x, w, ws)
         om_l = x[ROLLER0 + 2 * w]
         om_r = x[ROLLER0 + 2 * w + 1]
-        _side_block_acc(w, 0, om_l, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c0)
-        _side_block_acc(w, 1, om_r, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c0)
-        _assemble_block_acc(ws, c0, acc0)
         vref = abs(om_l * rr)
         vref = max(vref, 1.0)
         dv = 1.0e-6 * vref
-        for j in range(N_FAST):
+        # jj = 0: unperturbed evaluation into c0/acc0; jj = j + 1: column j into c1/acc1.
+        # One call site of the contact kernel keeps the compiled code (and compile time) small.
+        for jj in range(N_FAST + 1):
+            j = jj - 1
+            step = 0.0
             if j == 0:
                 step = 1.0e-8
             elif j == 1:
@@ -574,29 +575,32 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 step = dv / r0
             elif j >= 8:
                 step = dv / rr
-            else:
+            elif j > 0:
                 step = dv
-            if j < 8:
-                iw = _JAC_WS[j]
+            c = c0 if j < 0 else c1
+            iw = _JAC_WS[j] if 0 <= j < 8 else -1
+            orig = 0.0
+            if iw >= 0:
                 orig = ws[iw]
                 ws[iw] = orig + step
+            for s in range(2):
+                if j >= 8 and s != j - 8:
+                    # a roller spin rate is seen by its own wheel only: reuse the other side
+                    for r in range(7):
+                        c1[7 * s + r] = c0[7 * s + r]
+                    continue
+                om = om_l if s == 0 else om_r
+                if j == 8 + s:
+                    om = om + step
                 _side_block_acc(
-                    w, 0, om_l, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c1
+                    w, s, om, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c
                 )
-                _side_block_acc(
-                    w, 1, om_r, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c1
-                )
-                _assemble_block_acc(ws, c1, acc1)
+            if j < 0:
+                _assemble_block_acc(ws, c0, acc0)
+                continue
+            _assemble_block_acc(ws, c1, acc1)
+            if iw >= 0:
                 ws[iw] = orig
-            else:
-                s = j - 8
-                for r in range(14):
-                    c1[r] = c0[r]
-                om = (om_l if s == 0 else om_r) + step
-                _side_block_acc(
-                    w, s, om, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c1
-                )
-                _assemble_block_acc(ws, c1, acc1)
             inv = 1.0 / step
             for r in range(N_FAST):
                 jac[w, r, j] = (acc1[r] - acc0[r]) * inv
@@ -878,6 +882,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 mb,
                 tacc,
                 timing,
+                False,
             )
             for i in range(n_state):
                 k1[i] = f1[i]
@@ -926,6 +931,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 mb,
                 tacc,
                 timing,
+                False,
             )
             for i in range(n_state):
                 k2[i] = f2[i] - 2.0 * k1[i]
@@ -978,6 +984,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 mb,
                 tacc,
                 timing,
+                False,
             )
             for i in range(n_state):
                 xs[i] = x[i] + 0.5 * hs * f1[i]
@@ -1023,6 +1030,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 mb,
                 tacc,
                 timing,
+                False,
             )
             for i in range(n_state):
                 xs[i] = x[i] + 0.5 * hs * f2[i]
@@ -1068,6 +1076,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 mb,
                 tacc,
                 timing,
+                False,
             )
             for i in range(n_state):
                 xs[i] = x[i] + hs * f3[i]
@@ -1113,6 +1122,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 mb,
                 tacc,
                 timing,
+                False,
             )
             c6 = hs / 6.0
             for i in range(n_state):
