@@ -239,6 +239,27 @@ class RigModel:
         self._iy = (STATE_INDEX["wheelset_front.y"], STATE_INDEX["wheelset_rear.y"])
         self._iyaw = (STATE_INDEX["wheelset_front.yaw"], STATE_INDEX["wheelset_rear.yaw"])
         self.reset()
+        # load (or compile) the frame kernel now, not in the first advance/run: a zero-frame
+        # call returns after the fault check and changes nothing
+        kern.run_frames(
+            self._method,
+            self._x,
+            0,
+            self._frame,
+            self._jac_interval,
+            self._timing_interval,
+            self._n,
+            self._h,
+            self._nsub,
+            self._inp_buf[:0],
+            self._wrow_buf[:0],
+            self._norec,
+            self._summ,
+            self._qkind,
+            self._s[12],
+            self._s[13],
+            *self._args,
+        )
 
     # ------------------------------------------------------------------ properties
     @property
