@@ -14,6 +14,7 @@ rig_sim:
     max_brake_torque: 100.0      # [N m] commands above are rejected
     lockstep_timeout: 1.0        # [s] wall time to wait for the controller's answer
     lockstep_start_timeout: 30.0 # [s] wall time to wait for a controller before starting
+    start_subscribers: 0         # wait for this many /rig/state subscribers before frame 1
     lockstep_divider: 1          # frames per control period in lockstep
     lockstep_lag: 0              # wait for the answer to frame k - lag (1: pipelined)
     publish_clock: true          # /clock in fast and lockstep modes

@@ -12,7 +12,7 @@ import enum
 from dataclasses import dataclass
 from typing import Any, Literal, cast
 
-from rcl_interfaces.msg import (  # type: ignore[import-untyped]
+from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
     ParameterDescriptor,
@@ -52,6 +52,7 @@ class SimConfig:
     max_brake_torque: float
     lockstep_timeout: float
     lockstep_start_timeout: float
+    start_subscribers: int
     lockstep_divider: int
     lockstep_lag: int
     publish_clock: bool
@@ -124,6 +125,14 @@ _SPECS: tuple[_Spec, ...] = (
         "lockstep: wall time [s] to wait for a controller (matched endpoints) before starting",
         0.0,
         3600.0,
+    ),
+    _Spec(
+        "start_subscribers",
+        0,
+        "any mode: before frame 1 wait (up to lockstep_start_timeout) until this many "
+        "subscribers listen to /rig/state, so recorder and monitor see the first frame",
+        0,
+        64,
     ),
     _Spec("lockstep_divider", 1, "lockstep: frames per control period", 1, 1000),
     _Spec(
@@ -243,6 +252,7 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
         max_brake_torque=float(values["max_brake_torque"]),
         lockstep_timeout=float(values["lockstep_timeout"]),
         lockstep_start_timeout=float(values["lockstep_start_timeout"]),
+        start_subscribers=int(values["start_subscribers"]),
         lockstep_divider=int(values["lockstep_divider"]),
         lockstep_lag=int(values["lockstep_lag"]),
         publish_clock=bool(values["publish_clock"]),

@@ -433,6 +433,24 @@ class RigSimNode(Node):
                 names.append(self._default_sets.get(cond, PlantFriction(cond).name.lower()))
         return names[0] if len(set(names)) == 1 else ",".join(names)
 
+    def _wait_for_listeners(self) -> None:
+        """Before frame 1: wait until ``start_subscribers`` subscribers listen to the state."""
+        cfg = self.cfg
+        assert cfg is not None
+        if cfg.start_subscribers <= 0:
+            return
+        deadline = time.monotonic() + cfg.lockstep_start_timeout
+        while not self._stop.is_set() and time.monotonic() < deadline:
+            if self.pub_state.get_subscription_count() >= cfg.start_subscribers:
+                time.sleep(0.2)  # let the subscribers' side finish matching too
+                return
+            time.sleep(0.02)
+        if not self._stop.is_set():
+            self.get_logger().warning(
+                f"only {self.pub_state.get_subscription_count()} of {cfg.start_subscribers} "
+                f"state subscribers after {cfg.lockstep_start_timeout:g} s, starting anyway"
+            )
+
     def _wait_for_controller(self) -> None:
         """Lockstep: wait until a command publisher and a state subscriber are matched."""
         cfg = self.cfg
@@ -471,6 +489,7 @@ class RigSimNode(Node):
         timing = msgs.timing
         timing.period_ns = period_ns
         timing.steps = self.steps_per_frame
+        self._wait_for_listeners()
         if lockstep:
             self._wait_for_controller()
         self._diagnostics_on_change()

@@ -279,7 +279,12 @@ def cmd_up(
     summary_json = run_dir / "timing_summary.json"
 
     overrides = suite.node_overrides(
-        scenario=scenario, mode=mode, variant=variant, duration=sim_duration, run_dir=run_dir
+        scenario=scenario,
+        mode=mode,
+        variant=variant,
+        duration=sim_duration,
+        run_dir=run_dir,
+        extra_listeners=1,  # the observer of this process
     )
     print(f"rig up: scenario {scenario}, mode {mode}, variant {variant}, {sim_duration:g} s")
     print(f"rig up: run folder {run_dir}")
@@ -297,9 +302,6 @@ def cmd_up(
                     parameters=overrides.get(node.key, {}),
                 )
                 print(f"rig up: started {node.key} (pid {proc.pid})", flush=True)
-                if node is suite.CONTROLLER:
-                    # The plant starts last, once every observer listens to its state.
-                    observer.wait_for_listeners(len(suite.SUITE) - 1, timeout=startup_timeout)
             outcome = observer.follow(
                 duration=sim_duration, processes=procs.processes, startup_timeout=startup_timeout
             )

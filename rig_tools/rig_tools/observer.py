@@ -71,15 +71,6 @@ class RunObserver:
         self.healthy = bool(msg.healthy)
         self.frames += 1
 
-    def wait_for_listeners(self, count: int, *, timeout: float) -> bool:
-        """Spin until ``count`` other subscribers listen to the rig state (or ``timeout``)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.node.count_subscribers(contract.RIG_STATE) >= count + 1:  # +1: ourselves
-                return True
-            self.executor.spin_once(timeout_sec=0.05)
-        return False
-
     def follow(
         self, *, duration: float, processes: Sequence[ManagedProcess], startup_timeout: float
     ) -> str:

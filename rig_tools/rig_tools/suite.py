@@ -41,12 +41,19 @@ def suite_params_file() -> Path:
 
 
 def node_overrides(
-    *, scenario: object, mode: object, variant: object, duration: object, run_dir: object
+    *,
+    scenario: object,
+    mode: object,
+    variant: object,
+    duration: object,
+    run_dir: object,
+    extra_listeners: int = 0,
 ) -> dict[str, dict[str, object]]:
     """Per-node parameters a run sets on top of the suite file, keyed by ``SuiteNode.key``.
 
     Values may be plain values (``rig up``) or launch substitutions (the launch file); paths
-    are joined with ``/`` as text so both work.
+    are joined with ``/`` as text so both work. The simulator waits for the other suite nodes
+    (plus ``extra_listeners``, e.g. the ``rig up`` observer) to listen before its first frame.
     """
     return {
         SIMULATOR.key: {
@@ -54,6 +61,7 @@ def node_overrides(
             "mode": mode,
             "variant": variant,
             "duration": duration,
+            "start_subscribers": len(SUITE) - 1 + extra_listeners,
         },
         MONITOR.key: {
             "summary_path": _join(run_dir, "timing_summary.json"),
