@@ -101,6 +101,7 @@ class BrakeControllerNode(Node):
         super().__init__(NODE_NAME, **node_kwargs)
         self._read_parameters()
         self._controller = SlipController(self._config)
+        self._controller.warm_up()  # compile before the first joint state, not on it
         self._pub = self.create_publisher(BrakeCommand, BRAKE_COMMAND, COMMAND_QOS)
         self._diag_pub = self.create_publisher(
             diag.DiagnosticArray, DIAGNOSTICS, COMMAND_QOS

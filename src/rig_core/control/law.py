@@ -248,6 +248,21 @@ class SlipController:
         self._slip[:] = np.nan
         self._flags[:] = 0.0
 
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) the kernels now, then reset.
+
+        Call before the first real input: the first call otherwise takes the compile time
+        (a second or more), during which a 1 kHz input stream goes unanswered.
+        """
+        self.step(
+            dt=1e-3,
+            wheelset_speed=np.array([10.0, 10.0]),
+            roller_speed=np.array([8.0, 8.0, 8.0, 8.0]),
+            slip_reference=np.array([0.1, 0.1]),
+            braking=True,
+        )
+        self.reset()
+
     def step(
         self,
         *,

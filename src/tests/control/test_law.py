@@ -243,3 +243,13 @@ def test_step_rejects_bad_arguments() -> None:
     with pytest.raises(ControlError, match="shape"):
         ctrl.step(dt=1e-3, wheelset_speed=[0, 0, 0], roller_speed=[0] * 4,
                   slip_reference=[0.2, 0.2], braking=True)
+
+
+def test_warm_up_leaves_the_controller_as_new() -> None:
+    from rig_core.control import SlipController, SlipControllerConfig
+
+    controller = SlipController(SlipControllerConfig())
+    controller.warm_up()
+    assert np.all(controller.torque == 0.0)
+    assert np.all(controller.integrator == 0.0)
+    assert np.all(np.isnan(controller.slip_estimate))
