@@ -64,7 +64,9 @@ def test_quasi_static_lateral_yaws_the_bogie(params):
     yaw_f = _col(res, "wheelset_front.yaw")[-1]
     yaw_r = _col(res, "wheelset_rear.yaw")[-1]
     sf_yaw = 0.5 * (_col(res, "side_frame_left.yaw")[-1] + _col(res, "side_frame_right.yaw")[-1])
-    assert yf < -1e-4  # pushed to the right (negative y)
+    # Pushed to the right (negative y). The size depends on the calibrated suspension (about
+    # 0.1 mm); the threshold only has to stand clear of the centred run's 1e-9 m asymmetry.
+    assert yf < -2e-5
     # the lateral creep forces that carry the load need a yaw angle of the wheelsets
     # (nu_y = vy/V - yaw); the bogie frame yaws with them
     assert abs(yaw_f) > 1e-5 and abs(yaw_r) > 1e-5 and abs(sf_yaw) > 1e-5
