@@ -139,6 +139,21 @@ def _point_disp_vel(P6, V6, b, pts, e, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
+def _point_disp_axis(P6, b, pts, e, ax):  # type: ignore[no-untyped-def]
+    """Component ax of the displacement of point pts[e] on body b (as _point_disp_vel)."""
+    if b < 0:
+        return 0.0
+    px = pts[e, 0]
+    py = pts[e, 1]
+    pz = pts[e, 2]
+    if ax == 0:
+        return P6[b, 0] + P6[b, 4] * pz - P6[b, 5] * py
+    if ax == 1:
+        return P6[b, 1] + P6[b, 5] * px - P6[b, 3] * pz
+    return P6[b, 2] + P6[b, 3] * py - P6[b, 4] * px
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _apply_at(F6, b, pts, e, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
     """Add sign * (force at offset pts[e]) to body b's generalized force."""
     if b < 0:
@@ -205,10 +220,8 @@ def coupling_forces(  # type: ignore[no-untyped-def]
     for e in range(bs_ab.shape[0]):
         a = bs_ab[e, 0]
         b = bs_ab[e, 1]
-        _point_disp_vel(P6, V6, a, bs_pa, e, ma)
-        _point_disp_vel(P6, V6, b, bs_pb, e, mb)
         ax = bs_axis[e]
-        d = mb[ax] - ma[ax]
+        d = _point_disp_axis(P6, b, bs_pb, e, ax) - _point_disp_axis(P6, a, bs_pa, e, ax)
         gap = bs_gap[e]
         f = 0.0
         if d > gap:
