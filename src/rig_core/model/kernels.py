@@ -416,8 +416,9 @@ def rhs(  # type: ignore[no-untyped-def]
 ):
     """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing.
 
-    output: evaluation for the frame output only: fills the contact table ccont and the aux
-    torques, skips the coupling elements (xd is then incomplete and must not be used).
+    output: evaluation for the frame output: also fills the contact table ccont. It computes
+    all forces (F6, troll, aux), which the first stage of the next frame reuses when the
+    friction rows are unchanged (see frame_step's reuse).
     """
     t0 = 0
     if timing:
@@ -433,9 +434,6 @@ def rhs(  # type: ignore[no-untyped-def]
         t1 = mono_ns()
         tacc[PH_CONTACT] += t1 - t0
         t0 = t1
-    if output:
-        accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
-        return
     coupling_forces(
         P6,
         V6,
@@ -742,6 +740,17 @@ def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
+def _mass_phase(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing):  # type: ignore[no-untyped-def]
+    """accelerations() with the mass-phase timing of rhs."""
+    t0 = 0
+    if timing:
+        t0 = mono_ns()
+    accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
+    if timing:
+        tacc[PH_MASS] += mono_ns() - t0
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def frame_step(  # type: ignore[no-untyped-def]
     method,
     x,
@@ -749,6 +758,7 @@ def frame_step(  # type: ignore[no-untyped-def]
     h,
     refresh,
     timing,
+    reuse,
     nsub,
     inp,
     mp,
@@ -810,6 +820,9 @@ def frame_step(  # type: ignore[no-untyped-def]
     method 0: linearly implicit Heun (ROS2 W-method, real-time variant);
     method 1: RK4 with nsub[0] substeps per step (full variant).
     refresh: recompute the block Jacobian (and the LU factors / substep count) first.
+    reuse: F6, troll and aux[A_MY] already hold the contact and coupling forces of x with the
+    current friction rows (the previous frame's output evaluation): the first stage only
+    redoes the input-dependent mass phase (bitwise the same derivative).
     Phase times [ns] are added to tacc when timing.
     """
     t_frame = 0
@@ -852,51 +865,54 @@ def frame_step(  # type: ignore[no-untyped-def]
             nsub[0] = n if n > 1 else 1
     n_state = x.shape[0]
     if method == 0:
-        for _ in range(n_steps):
-            rhs(
-                x,
-                f1,
-                inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+        for st in range(n_steps):
+            if st == 0 and reuse:
+                _mass_phase(x, f1, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing)
+            else:
+                rhs(
+                    x,
+                    f1,
+                    inp,
+                    mp,
+                    mass6,
+                    pmap,
+                    qbody,
+                    qgen,
+                    bu_ab,
+                    bu_pa,
+                    bu_pb,
+                    bu_k,
+                    bu_c,
+                    bu_f0,
+                    bs_ab,
+                    bs_pa,
+                    bs_pb,
+                    bs_axis,
+                    bs_gap,
+                    bs_k,
+                    we_ab,
+                    we_pa,
+                    we_pb,
+                    we_prm,
+                    geom,
+                    y_min,
+                    dy,
+                    prm_tab,
+                    wrow,
+                    P6,
+                    V6,
+                    F6,
+                    ws,
+                    cload,
+                    ccont,
+                    troll,
+                    aux,
+                    ma,
+                    mb,
+                    tacc,
+                    timing,
+                    False,
+                )
             for i in range(n_state):
                 k1[i] = f1[i]
             solve_blocks(k1, fidx, lu, piv, tmpn)
@@ -954,51 +970,54 @@ def frame_step(  # type: ignore[no-untyped-def]
     else:
         ns = nsub[0]
         hs = h / ns
-        for _ in range(n_steps * ns):
-            rhs(
-                x,
-                f1,
-                inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+        for st in range(n_steps * ns):
+            if st == 0 and reuse:
+                _mass_phase(x, f1, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing)
+            else:
+                rhs(
+                    x,
+                    f1,
+                    inp,
+                    mp,
+                    mass6,
+                    pmap,
+                    qbody,
+                    qgen,
+                    bu_ab,
+                    bu_pa,
+                    bu_pb,
+                    bu_k,
+                    bu_c,
+                    bu_f0,
+                    bs_ab,
+                    bs_pa,
+                    bs_pb,
+                    bs_axis,
+                    bs_gap,
+                    bs_k,
+                    we_ab,
+                    we_pa,
+                    we_pb,
+                    we_prm,
+                    geom,
+                    y_min,
+                    dy,
+                    prm_tab,
+                    wrow,
+                    P6,
+                    V6,
+                    F6,
+                    ws,
+                    cload,
+                    ccont,
+                    troll,
+                    aux,
+                    ma,
+                    mb,
+                    tacc,
+                    timing,
+                    False,
+                )
             for i in range(n_state):
                 xs[i] = x[i] + 0.5 * hs * f1[i]
             rhs(
@@ -1269,6 +1288,11 @@ def run_frames(  # type: ignore[no-untyped-def]
         inp = inp_seq[f]
         refresh = frame % jac_interval == 0
         timing = frame % timing_interval == 0
+        # the previous frame's output evaluation holds the forces of x (same friction rows)
+        reuse = f > 0
+        for k in range(4):
+            if wrow_seq[f, k] != wrow_seq[f - 1 if f > 0 else 0, k]:
+                reuse = False
         for i in range(n_state):
             xb[i] = x[i]
         frame_step(
@@ -1278,6 +1302,7 @@ def run_frames(  # type: ignore[no-untyped-def]
             h,
             refresh,
             timing,
+            reuse,
             nsub,
             inp,
             mp,
