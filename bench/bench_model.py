@@ -90,10 +90,8 @@ def _advance_us(variant: str, n: int = 2000) -> float:
 def main() -> int:
     """Run the benchmark; print lines and the JSON summary last."""
     load0 = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory() as tmp:
-        cold = _start_time(tmp)
-        warm = min(_start_time(tmp), _start_time(tmp))
-    res: dict[str, object] = {"cold_start_s": round(cold, 3), "warm_start_s": round(warm, 3)}
+    res: dict[str, object] = {}
+    # speed first, start times last: the cold start's compile burst slows the next seconds
     for variant, key in (("realtime", "rt"), ("full", "full")):
         secs = 2.0 if variant == "realtime" else 1.0
         rtf, rtf_cpu, ph = _rtf(variant, "braking", secs)
@@ -109,6 +107,11 @@ def main() -> int:
             f"{variant:8s} RTF braking {rtf:7.1f} (cpu {rtf_cpu:7.1f})  RTF 35 km/h {rtf35:7.1f} "
             f"(cpu {rtf35_cpu:7.1f})  advance(1) {adv:6.1f} us  phases [ns] {ph}"
         )
+    with tempfile.TemporaryDirectory() as tmp:
+        cold = _start_time(tmp)
+        warm = min(_start_time(tmp), _start_time(tmp))
+    res["cold_start_s"] = round(cold, 3)
+    res["warm_start_s"] = round(warm, 3)
     print(f"cold start {cold:.2f} s, warm start {warm:.2f} s")
     res["load_avg_start"] = round(load0, 2)
     res["load_avg_end"] = round(os.getloadavg()[0], 2)
