@@ -9,7 +9,6 @@ the executor. SIGINT and SIGTERM stop the node; the open segment is closed in ``
 from __future__ import annotations
 
 import queue
-import signal
 import sys
 import threading
 import time
@@ -17,11 +16,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
-from rclpy.signals import SignalHandlerOptions
 
 from rig_tools import contract, diagnostics
 from rig_tools.bag import (
@@ -34,6 +31,7 @@ from rig_tools.bag import (
     msg_dirs_of_packages,
     wall_clock_ns,
 )
+from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
     EXIT_CONFIG,
     ConfigError,
@@ -265,54 +263,27 @@ class Recorder(Node):
         return self.thread.error
 
 
-def run_until_signal(node: Node, *, stop: threading.Event, executor: Any) -> None:
-    executor.add_node(node)
-    while not stop.is_set() and rclpy.ok(context=node.context):
-        executor.spin_once(timeout_sec=0.1)
-        if getattr(node, "failed", False):
-            break
+def _record(node: Recorder, stop: threading.Event) -> int:
+    from rclpy.experimental import EventsExecutor
 
-
-def install_stop_handlers() -> threading.Event:
-    """SIGINT and SIGTERM set the returned event (rclpy's own handlers are not installed)."""
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    return stop
+    executor = EventsExecutor()
+    try:
+        spin_until_stopped(node, stop=stop, executor=executor)
+    finally:
+        error = node.finish()
+        executor.shutdown()
+    if error is not None:
+        node.get_logger().error(f"recording failed: {error}")
+        return 1
+    node.get_logger().info(
+        f"recording closed: {node.writer.messages_written} messages in "
+        f"{node.writer.segments_closed} segment(s) under {node.writer.root.resolve()}"
+    )
+    return 0
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=list(args) if args is not None else None,
-               signal_handler_options=SignalHandlerOptions.NO)
-    stop = install_stop_handlers()
-    from rclpy.experimental import EventsExecutor
-
-    node: Recorder | None = None
-    code = 0
-    try:
-        node = Recorder()
-        executor = EventsExecutor()
-        try:
-            run_until_signal(node, stop=stop, executor=executor)
-        finally:
-            error = node.finish()
-            executor.shutdown()
-        if error is not None:
-            node.get_logger().error(f"recording failed: {error}")
-            code = 1
-        else:
-            node.get_logger().info(
-                f"recording closed: {node.writer.messages_written} messages in "
-                f"{node.writer.segments_closed} segment(s) under {node.writer.root.resolve()}"
-            )
-    except (ConfigError, BagError) as exc:
-        print(f"[{NODE_NAME}] error: {exc}", file=sys.stderr)
-        code = EXIT_CONFIG
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(NODE_NAME, args, Recorder, _record, errors={BagError: EXIT_CONFIG})
 
 
 if __name__ == "__main__":

@@ -19,16 +19,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from rig_tools import contract, diagnostics
 from rig_tools.bag import BagError, BagMessage, read_recording, recording_info
+from rig_tools.node_main import run_node
 from rig_tools.params import (
-    EXIT_CONFIG,
     ConfigError,
     declare_bool,
     declare_float,
@@ -36,7 +34,6 @@ from rig_tools.params import (
     declare_str,
     declare_str_list,
 )
-from rig_tools.recorder import install_stop_handlers
 
 NODE_NAME = "replay"
 _END = object()
@@ -225,32 +222,19 @@ class Replay(Node):
         return self.published
 
 
+def _play(node: Replay, stop: threading.Event) -> int:
+    count = node.play(stop)
+    node.get_logger().info(
+        f"published {count} messages from {node.bag} "
+        f"(rate {node.rate:g}; at most {node.late_max_ns / 1e6:.3g} ms behind schedule, "
+        f"{node.late_at / 1e9:.3f} s into the bag)"
+    )
+    time.sleep(0.5)  # reliable readers take the last samples before the publishers go
+    return 0
+
+
 def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=list(args) if args is not None else None,
-               signal_handler_options=SignalHandlerOptions.NO)
-    stop = install_stop_handlers()
-    node: Replay | None = None
-    code = 0
-    try:
-        node = Replay()
-        count = node.play(stop)
-        node.get_logger().info(
-            f"published {count} messages from {node.bag} "
-            f"(rate {node.rate:g}; at most {node.late_max_ns / 1e6:.3g} ms behind schedule, "
-            f"{node.late_at / 1e9:.3f} s into the bag)"
-        )
-        time.sleep(0.5)  # reliable readers take the last samples before the publishers go
-    except ConfigError as exc:
-        print(f"[{NODE_NAME}] error: {exc}", file=sys.stderr)
-        code = EXIT_CONFIG
-    except BagError as exc:
-        print(f"[{NODE_NAME}] error: {exc}", file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(NODE_NAME, args, Replay, _play, errors={BagError: 1})
 
 
 if __name__ == "__main__":

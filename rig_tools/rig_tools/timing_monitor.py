@@ -26,16 +26,15 @@ from __future__ import annotations
 import json
 import math
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from rig_core.timing import (
@@ -51,15 +50,14 @@ from rig_core.timing import (
 )
 from rig_msgs.msg import BrakeCommand, RigState, StepTiming
 from rig_tools import contract, diagnostics
+from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
-    EXIT_CONFIG,
     ConfigError,
     declare_bool,
     declare_float,
     declare_int,
     declare_str,
 )
-from rig_tools.recorder import install_stop_handlers
 
 NODE_NAME = "timing_monitor"
 SIM_FRAME = "sim_frame"
@@ -359,34 +357,22 @@ class TimingMonitor(Node):
         return path
 
 
-def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=list(args) if args is not None else None,
-               signal_handler_options=SignalHandlerOptions.NO)
-    stop = install_stop_handlers()
+def _monitor(node: TimingMonitor, stop: threading.Event) -> int:
     from rclpy.experimental import EventsExecutor
 
-    node: TimingMonitor | None = None
-    code = 0
+    executor = EventsExecutor()
     try:
-        node = TimingMonitor()
-        executor = EventsExecutor()
-        executor.add_node(node)
-        try:
-            while not stop.is_set() and rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
-        finally:
-            executor.shutdown()
-            path = node.write_summary()
-            if path is not None:
-                node.get_logger().info(f"timing summary written to {path.resolve()}")
-    except ConfigError as exc:
-        print(f"[{NODE_NAME}] error: {exc}", file=sys.stderr)
-        code = EXIT_CONFIG
+        spin_until_stopped(node, stop=stop, executor=executor)
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        executor.shutdown()
+        path = node.write_summary()
+        if path is not None:
+            node.get_logger().info(f"timing summary written to {path.resolve()}")
+    return 0
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(NODE_NAME, args, TimingMonitor, _monitor)
 
 
 if __name__ == "__main__":

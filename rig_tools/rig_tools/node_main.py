@@ -1,0 +1,77 @@
+"""The common life of a rig_tools node process.
+
+rclpy is initialised without its own signal handlers; SIGINT and SIGTERM set a stop event that
+the node's loop watches, so the node always leaves through its clean-up (a recorder closes its
+bag, the monitor writes its summary). A configuration error is one line and exit code 2; the
+node is always destroyed and rclpy shut down.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
+
+import rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from rig_tools.params import EXIT_CONFIG, ConfigError
+
+NodeT = TypeVar("NodeT", bound=Node)
+
+
+def install_stop_handlers() -> threading.Event:
+    """SIGINT and SIGTERM set the returned event (rclpy's own handlers are not installed)."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def spin_until_stopped(node: Node, *, stop: threading.Event, executor: Any) -> None:
+    """Spin ``node`` until a stop signal, rclpy shutdown, or the node sets ``failed``."""
+    executor.add_node(node)
+    while not stop.is_set() and rclpy.ok(context=node.context):
+        executor.spin_once(timeout_sec=0.1)
+        if getattr(node, "failed", False):
+            break
+
+
+def run_node(
+    name: str,
+    args: Sequence[str] | None,
+    make_node: Callable[[], NodeT],
+    body: Callable[[NodeT, threading.Event], int],
+    *,
+    errors: Mapping[type[Exception], int] | None = None,
+) -> int:
+    """Run one node process; return its exit code.
+
+    Args:
+        name: node name, for the one-line error message.
+        args: command line (``None``: ``sys.argv``).
+        make_node: builds the node (declares and validates its parameters).
+        body: the node's work until ``stop`` is set; returns the exit code.
+        errors: further exception types that end the process with one line, and their codes
+            (``ConfigError`` always gives ``EXIT_CONFIG``).
+    """
+    codes: dict[type[Exception], int] = {ConfigError: EXIT_CONFIG, **(errors or {})}
+    rclpy.init(
+        args=list(args) if args is not None else None,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    stop = install_stop_handlers()
+    node: NodeT | None = None
+    try:
+        node = make_node()
+        return body(node, stop)
+    except tuple(codes) as exc:
+        print(f"[{name}] error: {exc}", file=sys.stderr)
+        return next(code for kind, code in codes.items() if isinstance(exc, kind))
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
