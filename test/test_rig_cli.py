@@ -10,11 +10,15 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from rig_tools.contract import STREAM_QOS
 from rig_tools.report import PLOTS
+
+from rig_msgs.msg import RigState
 
 pytestmark = pytest.mark.system
 
@@ -52,13 +56,22 @@ def _gone(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
 
 
-def test_rig_up_lockstep_records_a_bag_and_writes_every_plot(tmp_path: Path) -> None:
-    run_dir = tmp_path / "run"
+@pytest.fixture(scope="module")
+def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """One short lockstep `rig up` run, shared by the tests that read its folder."""
+    run_dir = tmp_path_factory.mktemp("lockstep") / "run"
     result = _rig(
         "up", "--mode", "lockstep", "--duration", "1.5", "--output", str(run_dir), timeout=240
     )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    assert "simulated 1.5" in result.stdout
+    return run_dir, result.stdout
+
+
+def test_rig_up_lockstep_records_a_bag_and_writes_every_plot(
+    lockstep_run: tuple[Path, str],
+) -> None:
+    run_dir, stdout = lockstep_run
+    assert "simulated 1.5" in stdout
 
     for stem in PLOTS:
         assert (run_dir / "report" / f"{stem}.png").stat().st_size > 10_000, stem
@@ -73,6 +86,43 @@ def test_rig_up_lockstep_records_a_bag_and_writes_every_plot(tmp_path: Path) -> 
     assert len(states) >= 1400
     commands = messages["/rig/brake_command"]
     assert max(max(c.torque) for c in commands) > 0.0, "the controller never braked"
+
+
+def test_rig_replay_plays_the_recorded_states_back(
+    lockstep_run: tuple[Path, str], ros: Any
+) -> None:
+    run_dir, _ = lockstep_run
+    recorded = [m.sequence for m in _mcap_messages(run_dir / "bag")["/rig/state"]]
+    node = ros.node("replay_probe")
+    got: list[int] = []
+    node.create_subscription(
+        RigState, "/replayed/state", lambda m: got.append(m.sequence), STREAM_QOS
+    )
+    replay = subprocess.Popen(
+        [
+            "rig",
+            "replay",
+            str(run_dir / "bag"),
+            "--rate",
+            "2",
+            "--topics",
+            "/rig/state",
+            "--remap",
+            "/rig/state:=/replayed/state",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        ros.spin_until(lambda: replay.poll() is not None, timeout=60.0)
+        ros.spin_for(0.5)
+    finally:
+        if replay.poll() is None:
+            os.killpg(replay.pid, signal.SIGKILL)
+    assert replay.returncode == 0, replay.communicate()[0][-2000:]
+    assert got == recorded, f"replayed {len(got)} of {len(recorded)} states"
 
 
 def test_ctrl_c_during_rig_up_leaves_no_process_and_a_readable_bag(tmp_path: Path) -> None:

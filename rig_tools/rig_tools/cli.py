@@ -183,10 +183,11 @@ def cmd_replay(
         "start_offset_s": start,
     }
     parameters["publish_clock"] = clock
+    # String lists as YAML with quoted items: ':=' inside an unquoted item breaks rcl's parser.
     if topics:
-        parameters["topics"] = "[" + ",".join(topics) + "]"
+        parameters["topics"] = "[" + ",".join(f"'{t}'" for t in topics) + "]"
     if remap:
-        parameters["remap"] = "[" + ",".join(remap) + "]"
+        parameters["remap"] = "[" + ",".join(f"'{r}'" for r in remap) + "]"
     procs = ProcessSet(Path(os.environ.get("TMPDIR", "/tmp")) / f"rig-replay-{os.getpid()}")
     proc = procs.start_node("rig_tools", "replay", parameters=parameters)
     with _forward_signals(procs):
