@@ -41,6 +41,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from scipy.optimize import brentq
 
 from rig_core.contact import ContactModel, load_contact_config
@@ -60,6 +61,21 @@ RANGE_MU0_WET = (0.05, 0.30)
 RANGE_MU0_DRY = (0.10, 0.55)
 RANGE_SPRING_KX = (1.0e4, 1.0e6)  # N/m
 RANGE_ROOT_U = (0.0040, 0.0075)  # m
+# Roller crown radius at 1:4 (200 - 600 mm full scale covers new rail heads, 254 - 300 mm, up to
+# worn / flattened crowns and the flatter crowns of rig rollers); the Brent bracket is the upper
+# part of it, where the screening found the run-down critical speed rising monotonically with
+# the crown radius (21 km/h at 85 mm, 27.9 at 120 mm, 32.5 at 140 mm; docs/validation.md).
+RANGE_CROWN_DOC = (0.050, 0.150)  # m
+RANGE_CROWN = (0.120, 0.150)  # m
+PAPER_RUNDOWN_RT_KMH = 31.0
+# Wheel profile shape chosen by the screening (docs/validation.md; not re-fitted here), with the
+# documented plausible ranges of a worn 1:4 freight profile that the screening sampled.
+SCREENED_PROFILE = {"tread_slope": 0.0287, "tread_radius": 0.2259, "root_radius": 0.0065}
+SCREENED_RANGES = {
+    "tread_slope": (0.025, 0.075),
+    "tread_radius": (0.10, 0.30),
+    "root_radius": (0.003, 0.0075),
+}
 
 
 @dataclass
@@ -75,12 +91,16 @@ class Fit:
     evaluations: int
 
 
-def _contact(root_u: float, n_points: int) -> ContactModel:
+def _contact(root_u: float, n_points: int, crown: float | None = None) -> ContactModel:
     cfg = load_contact_config()
     prof = dict(cfg.profile)
+    prof.update(SCREENED_PROFILE)
     prof["root_u"] = root_u
+    repl: dict[str, object] = {"profile": prof}
+    if crown is not None:
+        repl["roller_crown_radius"] = crown
     return ContactModel.from_config(
-        config=dataclasses.replace(cfg, profile=prof),
+        config=dataclasses.replace(cfg, **repl),  # type: ignore[arg-type]
         n_points=1 if n_points == 1 else 3,
     )
 
@@ -149,7 +169,10 @@ def _rundown_speed(params: RigParameters, contact: ContactModel) -> float:
     tr = vr.run(sc, variant="realtime", model=m)
     v, a = vr.critical_speed(tr)
     if math.isnan(v):
-        return 67.0 if (math.isnan(a) or a < vr.HUNT_MM) else float(tr.speed[-1] * 3.6)
+        if math.isnan(a) or a < vr.HUNT_MM:
+            return 67.0  # no limit cycle established
+        ok = np.isfinite(tr.speed)
+        return float(tr.speed[ok][-1] * 3.6)  # still hunting where the run ended (or failed)
     return v
 
 
@@ -201,15 +224,17 @@ def _max_front(params: RigParameters, contact: ContactModel) -> float:
     return best
 
 
-def fit_root_u(params: RigParameters, log: Callable[[str], None]) -> Fit:
+def fit_root_u(
+    params: RigParameters, log: Callable[[str], None], crown: float | None = None
+) -> Fit:
     """profile.root_u against the maximum front wheelset displacement under 850 N."""
 
     def f(u: float) -> float:
-        y = _max_front(params, _contact(u, 1))
+        y = _max_front(params, _contact(u, 1, crown))
         log(f"  profile.root_u {u * 1e3:.3f} mm -> max front lateral {y:.3f} mm")
         return y - PAPER_LATERAL_FRONT_MM
 
-    u, n = _bracketed(f, *RANGE_ROOT_U, xtol=2e-6)
+    u, n = _bracketed(f, *RANGE_ROOT_U, xtol=1e-5)
     y = f(u) + PAPER_LATERAL_FRONT_MM
     return Fit(
         "profile.root_u",
@@ -219,6 +244,79 @@ def fit_root_u(params: RigParameters, log: Callable[[str], None]) -> Fit:
         y,
         n + 1,
     )
+
+
+@dataclass
+class CrownStage:
+    """Result of one crown radius evaluation: inner fits and the run-down figure."""
+
+    crown: float
+    root_fit: Fit
+    kx_fit: Fit
+    rundown_kmh: float
+
+
+def crown_stage(params: RigParameters, crown: float, log: Callable[[str], None]) -> CrownStage:
+    """For a roller crown radius: fit root_u (850 N front) and spring_kx (onset), run down."""
+    root_fit = fit_root_u(params, log, crown)
+    contact = _contact(root_fit.value, 1, crown)
+    kx_fit = fit_spring_kx(params, contact, log)
+    rd = _rundown_speed(params.replace(car_bolster__spring_kx=kx_fit.value), contact)
+    log(f"  roller_crown_radius {crown * 1e3:.2f} mm -> run-down critical speed {rd:.2f} km/h")
+    return CrownStage(crown, root_fit, kx_fit, rd)
+
+
+CROWN_GRID_STEP = 0.0025  # m
+
+
+def _constant_speed_outcomes(params: RigParameters, contact: ContactModel) -> tuple[str, str]:
+    """(35 km/h disturbed, 54.6 km/h disturbed) outcomes of the real-time model."""
+    out = []
+    for name in ("validation_35_disturbed", "validation_54_6_disturbed"):
+        sc = vr.validation_scenario(name)
+        m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
+        out.append(vr.outcome(vr.run(sc, variant="realtime", model=m))[0])
+    return out[0], out[1]
+
+
+def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, CrownStage]:
+    """roller_crown_radius against the run-down critical speed of the real-time model (31 km/h).
+
+    A grid search (step CROWN_GRID_STEP over RANGE_CROWN), not Brent: the run-down figure is
+    not monotonic in the crown radius (whether the car-body pulse starts the flange limit cycle
+    at 67 km/h changes between neighbouring crowns). Each grid point refits profile.root_u
+    (850 N front 3.5 mm) and car_bolster.spring_kx (onset 5.5 s at 67 km/h); admissible points
+    also keep the 35 km/h disturbed run stable and the 54.6 km/h disturbed run hunting; the
+    admissible point nearest 31 km/h wins.
+    """
+    lo, hi = RANGE_CROWN
+    n = round((hi - lo) / CROWN_GRID_STEP)
+    best: tuple[float, CrownStage] | None = None
+    for k in range(n + 1):
+        c = lo + k * CROWN_GRID_STEP
+        st = crown_stage(params, c, log)
+        contact = _contact(st.root_fit.value, 1, c)
+        o35, o54 = _constant_speed_outcomes(
+            params.replace(car_bolster__spring_kx=st.kx_fit.value), contact
+        )
+        ok = o35 == "stable" and o54 == "hunting"
+        log(f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54} -> admissible {ok}")
+        err = abs(st.rundown_kmh - PAPER_RUNDOWN_RT_KMH)
+        if ok and (best is None or err < best[0]):
+            best = (err, st)
+    if best is None:
+        raise RuntimeError("no admissible roller crown radius in the range")
+    st = best[1]
+    fit = Fit(
+        "roller_crown_radius",
+        st.crown,
+        *RANGE_CROWN,
+        f"run-down critical speed {PAPER_RUNDOWN_RT_KMH} km/h (real-time model, from 67 km/h "
+        f"at -3 km/h/s; grid step {CROWN_GRID_STEP * 1e3:g} mm)",
+        st.rundown_kmh,
+        n + 1,
+    )
+    return fit, st
 
 
 # ------------------------------------------------------------------ writing the YAML files
@@ -271,12 +369,23 @@ def write_contact_fits(fits: list[Fit], date: str, path: Path | None = None) -> 
         if "profile.root_u" in by and re.match(r"^  root_u:", line):
             fr = by["profile.root_u"]
             line = f"  root_u: {fr.value:.6f}  # {_provenance(fr, date)}"
+        if "roller_crown_radius" in by and re.match(r"^  roller_crown_radius:", line):
+            fc = by["roller_crown_radius"]
+            line = f"  roller_crown_radius: {fc.value:.5f}  # {_provenance(fc, date)}"
+        for key, val in SCREENED_PROFILE.items():
+            if "roller_crown_radius" in by and re.match(rf"^  {key}:", line):
+                lo, hi = SCREENED_RANGES[key]
+                line = (
+                    f"  {key}: {val}  # [CAL] screened by rig_core.validation.calibrate "
+                    f"(docs/validation.md, random screening of worn-profile shapes in "
+                    f"[{lo:g}, {hi:g}]); not re-fitted"
+                )
         out.append(line)
     p.write_text("\n".join(out), encoding="utf-8")
 
 
 def calibrate(
-    *, passes: int = 2, write: bool = True, log: Callable[[str], None] = print
+    *, passes: int = 1, write: bool = True, log: Callable[[str], None] = print
 ) -> list[Fit]:
     """Run the calibration; write the fitted values (unless ``write`` is False)."""
     date = _dt.date.today().isoformat()
@@ -284,21 +393,17 @@ def calibrate(
     t0 = time.perf_counter()
     log("friction sets (closed-loop braking, real-time model)")
     fits = fit_friction(params, log)
-    root_u = float(load_contact_config().profile["root_u"])
-    kx_fit = root_fit = None
-    for k in range(passes):
-        log(f"pass {k + 1}: car_bolster.spring_kx (run-down)")
-        kx_fit = fit_spring_kx(params, _contact(root_u, 1), log)
+    log("roller crown radius (run-down), with root_u (850 N front) and spring_kx (onset) inside")
+    crown_fit, st = fit_crown(params, log)
+    kx_fit, root_fit = st.kx_fit, st.root_fit
+    for k in range(1, passes):
+        log(f"pass {k + 1}: refit root_u and spring_kx at the fitted crown")
         params = params.replace(car_bolster__spring_kx=kx_fit.value)
-        log(f"pass {k + 1}: profile.root_u (850 N lateral)")
-        root_fit = fit_root_u(params, log)
-        root_u = root_fit.value
-    assert kx_fit is not None and root_fit is not None
-    log(
-        f"run-down critical speed (real-time, not fitted): "
-        f"{_rundown_speed(params, _contact(root_u, 1)):.1f} km/h"
-    )
-    fits += [kx_fit, root_fit]
+        st = crown_stage(params, crown_fit.value, log)
+        kx_fit, root_fit = st.kx_fit, st.root_fit
+        crown_fit = dataclasses.replace(crown_fit, achieved=st.rundown_kmh)
+    params = params.replace(car_bolster__spring_kx=kx_fit.value)
+    fits += [crown_fit, kx_fit, root_fit]
     log(f"calibration took {time.perf_counter() - t0:.0f} s")
     for f in fits:
         log(
@@ -318,7 +423,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m rig_core.validation.calibrate", description=__doc__
     )
     ap.add_argument("--dry-run", action="store_true", help="fit but do not write the YAML files")
-    ap.add_argument("--passes", type=int, default=2)
+    ap.add_argument("--passes", type=int, default=1)
     args = ap.parse_args(argv)
     calibrate(
         passes=args.passes,

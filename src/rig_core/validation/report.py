@@ -142,7 +142,7 @@ def _rows_for_variant(
     params = load_parameters()
     t0 = time.perf_counter()
     # --- critical speed from the run-down
-    start = 45.0 if quick else 67.0
+    start = 67.0  # the paper's run-down in both modes (about 1 s of CPU time)
     rd = vr.rundown_scenario(start_kmh=start)
     tr_rd = vr.run(rd, variant=variant, params=params)
     v_cr, a_lc = vr.critical_speed(tr_rd)

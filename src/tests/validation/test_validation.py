@@ -27,8 +27,9 @@ from rig_core.validation.report import (
 )
 
 NO_HYSTERESIS = (
-    "model hunting has no subcritical hysteresis (viscous bogie yaw restraint, no centre-bowl "
-    "friction element): run-down and linear critical speed coincide near 64 km/h"
+    "committed profile has conicity falling with amplitude (supercritical hunting): run-down and "
+    "linear critical speed coincide near 64 km/h; the calibrated worn profile that passes this "
+    "row (docs/validation.md) breaks two contact-table invariant tests, so it is not committed"
 )
 
 
