@@ -18,7 +18,6 @@ The control law is rig_core.control (ROS-free); this node parses, calls it and p
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import threading
 import time
@@ -27,13 +26,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rig_tools.contract import (
     BRAKE_COMMAND,
     COMMAND_QOS,
@@ -49,8 +45,8 @@ from rig_tools.contract import (
     ns_to_stamp,
     stamp_to_ns,
 )
+from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
-    EXIT_CONFIG,
     ConfigError,
     declare_bool,
     declare_float,
@@ -484,44 +480,24 @@ class BrakeControllerNode(Node):
         self._diag_pub.publish(diag.array(self.get_clock().now().to_msg(), status))
 
 
+def _control(node: BrakeControllerNode, stop: threading.Event) -> int:
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor()
+    try:
+        spin_until_stopped(node, stop=stop, executor=executor)
+    finally:
+        executor.shutdown()
+    return 0
+
+
 def main(args: list[str] | None = None) -> int:
     """``ros2 run rig_brake brake_controller [--ros-args --params-file FILE]``.
 
-    SIGINT and SIGTERM end the spin loop through a flag (our own handlers, not rclpy's: with
-    rclpy's, a signal during the executor's wait can surface as an RCLError instead of a clean
-    shutdown), then the node is destroyed and the context shut down; exit code 0.
+    SIGINT and SIGTERM end the spin loop through a stop event (rig_tools.node_main), then the
+    node is destroyed and the context shut down; exit code 0. A bad parameter: one line, 2.
     """
-    rclpy.init(
-        args=args if args is not None else sys.argv,
-        signal_handler_options=SignalHandlerOptions.NO,
-    )
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: object) -> None:
-        stop.set()
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node: BrakeControllerNode | None = None
-    try:
-        try:
-            node = BrakeControllerNode()
-        except ConfigError as exc:
-            rclpy.logging.get_logger(NODE_NAME).error(str(exc))
-            return EXIT_CONFIG
-        # Not rclpy.experimental.EventsExecutor: in this rclpy (7.1.6 wheels) it spins a core
-        # at ~65 % while idle and ignores SIGINT and SIGTERM (checked on this machine).
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-        executor.shutdown()
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return 0
+    return run_node(NODE_NAME, args, BrakeControllerNode, _control)
 
 
 if __name__ == "__main__":
