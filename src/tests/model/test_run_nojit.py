@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from rig_core.model import RECORD_COLUMNS, ModelError
@@ -25,6 +26,9 @@ def test_run_writes_npz_and_csv(tmp_path, params):
     csv = write_result(res, tmp_path / "b.csv")
     back = np.loadtxt(csv, delimiter=",", skiprows=1)
     np.testing.assert_allclose(back, res.data, rtol=1e-15)
+    frame = pd.read_csv(csv)  # the same file as a researcher's pandas session sees it
+    assert list(frame.columns) == list(RECORD_COLUMNS)
+    np.testing.assert_allclose(frame.to_numpy(), res.data, rtol=1e-15)
     with pytest.raises(ModelError, match="refusing to overwrite"):
         write_result(res, csv)
     assert "real-time factor" in summary(res)
