@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rig_tools.contract import STREAM_QOS
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rig_tools.report import PLOTS
 
 from rig_msgs.msg import RigState
@@ -95,9 +95,10 @@ def test_rig_replay_plays_the_recorded_states_back(
     recorded = [m.sequence for m in _mcap_messages(run_dir / "bag")["/rig/state"]]
     node = ros.node("replay_probe")
     got: list[int] = []
-    node.create_subscription(
-        RigState, "/replayed/state", lambda m: got.append(m.sequence), STREAM_QOS
-    )
+    # A deep reader history: this Python test node takes messages slower than replay sends
+    # them, and with the stream profile's depth of 100 it would drop some (not the replay).
+    deep = QoSProfile(depth=20_000, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(RigState, "/replayed/state", lambda m: got.append(m.sequence), deep)
     replay = subprocess.Popen(
         [
             "rig",
