@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / "test"))
 
 from rig_testing.domain import DomainLease, lease_domain_id  # noqa: E402
-from rig_testing.processes import ProcessGroup, process_group  # noqa: E402
+from rig_testing.processes import ProcessGroup  # noqa: E402
 
 _lease: DomainLease | None = None
 
@@ -62,14 +62,14 @@ def processes(tmp_path: Path) -> Iterator[ProcessGroup]:
 
     Their output lands in ``tmp_path/<name>.log`` and is printed when a test fails.
     """
-    with process_group(tmp_path, os.environ) as group:
-        try:
-            yield group
-        finally:
-            group.stop_all()
-            # pytest shows this only for failing tests.
-            for proc in group.processes:
-                print(f"--- output of {proc.argv[0]} (pid {proc.pid}) ---\n{proc.output()[-4000:]}")
+    group = ProcessGroup(tmp_path, os.environ)
+    try:
+        yield group
+    finally:
+        group.stop_all()
+        # pytest shows this only for failing tests.
+        for proc in group.processes:
+            print(f"--- output of {proc.argv[0]} (pid {proc.pid}) ---\n{proc.output()[-4000:]}")
 
 
 @pytest.fixture

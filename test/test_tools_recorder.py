@@ -21,6 +21,7 @@ NODES = Path(__file__).resolve().parent / "nodes"
 sys.path.insert(0, str(NODES))
 
 import tools_frames as frames  # noqa: E402
+from rig_testing.processes import wait_for  # noqa: E402
 from tools_bagcheck import read_messages, segment_files, stamp_ns, summary_of  # noqa: E402
 
 pytestmark = pytest.mark.system
@@ -28,15 +29,6 @@ pytestmark = pytest.mark.system
 PUBLISHER = NODES / "tools_publisher.py"
 ECHO = NODES / "tools_echo_controller.py"
 PLANT = ("/rig/joint_states", "/rig/state", "/rig/step_timing", "/rig/contacts")
-
-
-def wait_for(predicate: Any, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return bool(predicate())
 
 
 def start_recorder(processes: Any, out: Path, *extra: str, name: str = "recorder") -> Any:

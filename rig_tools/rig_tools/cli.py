@@ -19,6 +19,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
@@ -45,30 +46,28 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def _positive(name: str) -> Any:
+def _number(name: str, *, allow_zero: bool) -> Any:
+    """argparse type: a finite number > 0 (or >= 0), named in the error."""
+    bound = ">= 0" if allow_zero else "> 0"
+
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (value > 0 and math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"{name} must be > 0 and finite, got {text}")
+        if not (math.isfinite(value) and (value >= 0 if allow_zero else value > 0)):
+            raise argparse.ArgumentTypeError(f"{name} must be {bound} and finite, got {text}")
         return value
 
     return parse
+
+
+def _positive(name: str) -> Any:
+    return _number(name, allow_zero=False)
 
 
 def _non_negative(name: str) -> Any:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (value >= 0 and math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"{name} must be >= 0 and finite, got {text}")
-        return value
-
-    return parse
+    return _number(name, allow_zero=True)
 
 
 def _scenario_names() -> list[str]:
@@ -188,11 +187,12 @@ def cmd_replay(
         parameters["topics"] = "[" + ",".join(f"'{t}'" for t in topics) + "]"
     if remap:
         parameters["remap"] = "[" + ",".join(f"'{r}'" for r in remap) + "]"
-    procs = ProcessSet(Path(os.environ.get("TMPDIR", "/tmp")) / f"rig-replay-{os.getpid()}")
-    proc = procs.start_node("rig_tools", "replay", parameters=parameters)
-    with _forward_signals(procs):
-        code = proc.popen.wait()
-    print(proc.output()[-2000:], end="")
+    with tempfile.TemporaryDirectory(prefix="rig-replay-") as log_dir:
+        procs = ProcessSet(Path(log_dir))
+        proc = procs.start_node("rig_tools", "replay", parameters=parameters)
+        with _forward_signals(procs):
+            code = proc.popen.wait()
+        print(proc.output()[-2000:], end="")
     return code
 
 
