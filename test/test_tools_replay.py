@@ -129,6 +129,8 @@ def test_replay_drives_the_controller_to_the_same_commands(
     it drops input), then left without input until it goes stale and resets its law; so both
     start the compared run from the same state.
     """
+    from diagnostic_msgs.msg import DiagnosticArray
+
     from rig_msgs.msg import BrakeCommand
     from rig_tools import contract
 
@@ -147,6 +149,20 @@ def test_replay_drives_the_controller_to_the_same_commands(
         BrakeCommand, contract.BRAKE_COMMAND,
         lambda c: commands.setdefault(contract.stamp_to_ns(c.header.stamp), c), 5000,
     )
+
+    recorder_counts: dict[str, int] = {}
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.startswith("recorder"):
+                for kv in status.values:
+                    if kv.key.startswith("received "):
+                        recorder_counts[kv.key.removeprefix("received ")] = int(kv.value)
+
+    node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, 100)
+
+    def recorder_received(topic: str) -> int:
+        return recorder_counts.get(topic, 0)
 
     def start_warm_controller(name: str) -> Any:
         ctl = processes.start_node("rig_brake", "brake_controller", name=name,
@@ -181,7 +197,12 @@ def test_replay_drives_the_controller_to_the_same_commands(
     rec = processes.start_node("rig_tools", "recorder", name="recorder",
                                ros_args=["-p", f"output:={out}"])
     assert ros.spin_until(lambda: "recording" in rec.output(), 20.0), rec.output()
-    ros.spin_for(1.0)
+    # The stand-in waits for its own readers only; the controller -> recorder link is proven
+    # by the stale controller's safe outputs reaching the bag (the recorder's diagnostics count
+    # them). On a loaded machine that match has come seconds after the recorder started.
+    assert ros.spin_until(lambda: recorder_received(contract.BRAKE_COMMAND) > 0, 20.0), (
+        f"the recorder never received {contract.BRAKE_COMMAND}: {rec.output()}"
+    )
     pub = processes.start(
         [sys.executable, PUBLISHER, "--frames", str(n_frames), "--rate", "250",
          "--wait-subscribers", "1", "--wait-state-subscribers", "2",
