@@ -6,10 +6,12 @@ between the wheel profile and the roller crown is evaluated on a fine grid of th
 lateral coordinate; every strict local minimum is a candidate contact point, refined by a
 parabola through the three samples around it. The roller crown top is placed so that the
 centred wheelset touches at the tape circle (u = 0) with zero gap: the vertical reference
-z = 0 of the contract. In the full model (3 points) the lowest candidate of each wheel-profile
-zone (tread, flange root, flange: see :mod:`rig_core.contact.profiles`) fills rows 0, 1, 2;
-in the real-time model (1 point) row 0 holds the global minimum, which jumps from the tread to
-the flange when the flange takes over.
+z = 0 of the contract. In the full model (3 points) every candidate keeps one row for as long
+as it exists: the tables are built by tracking the candidates from node to node in y
+(:meth:`WheelRollerGeometry.tracked_points`), so a point that slides continuously from the
+flange root onto the flank stays in its row (a row switch while in contact would make its force
+jump). In the real-time model (1 point) row 0 holds the global minimum, which jumps from the
+tread to the flange when the flange takes over.
 
 At each point the table stores the rolling radius, contact angle, roller radius, and the
 load-independent Hertz and Kalker coefficients (which depend on the curvatures only).
@@ -30,6 +32,13 @@ from rig_core.plant import MAX_POINTS_PER_WHEEL, FloatArray
 
 #: Lateral sampling step of the contact search on the roller [m].
 SEARCH_STEP = 2.0e-6
+
+#: Largest move of a tracked contact point along the wheel profile between neighbouring table
+#: nodes [m]. A point continuing smoothly moves by k_roller / (k_roller + k_wheel) times the node
+#: step (about 2 to 2.5 x 50 um on the tread and the flange root of the profiles here); two
+#: distinct local minima of the gap are separated by a maximum, millimetres apart on these
+#: profiles. 0.5 mm lies between the two.
+TRACK_DU_MAX = 0.5e-3
 
 
 @dataclass(frozen=True, slots=True)
@@ -110,29 +119,66 @@ class WheelRollerGeometry:
         return out
 
     def contact_points(self, y: float, *, n_points: int) -> list[ContactPointGeometry | None]:
-        """Contact points at y.
+        """[global minimum of the gap at y] (n_points 1, the real-time table's row).
 
-        n_points 1: [global minimum of the gap]. n_points 3: rows chosen to keep each point
-        continuous in y (a point switching rows while in contact would lose its force):
-        row 0 the tread point (the field-most candidate, if it lies on the tread or the
-        flange root arc), row 1 the lowest remaining candidate on the flange side
-        (u >= start of the flange root: flange root or flank), row 2 any further candidate.
+        The rows of the full table (n_points 3) depend on the neighbouring displacements; they
+        come from :meth:`tracked_points` over the table grid.
         """
-        cands = sorted(self.candidates(y), key=lambda c: c.u)
-        if n_points == 1:
-            return [min(cands, key=lambda c: c.gap) if cands else None]
-        rows: list[ContactPointGeometry | None] = [None] * MAX_POINTS_PER_WHEEL
-        rest = list(cands)
-        if rest and rest[0].u < self.wheel.u_root_end:
-            rows[0] = rest.pop(0)
-        flange_side = [c for c in rest if c.u >= self.wheel.root_u]
-        if flange_side:
-            best = min(flange_side, key=lambda c: c.gap)
-            rows[1] = best
-            rest.remove(best)
-        if rest:
-            rows[2] = min(rest, key=lambda c: c.gap)
+        if n_points != 1:
+            raise ValueError("rows of the multi-point table come from tracked_points(ys)")
+        cands = self.candidates(y)
+        return [min(cands, key=lambda c: c.gap) if cands else None]
+
+    def tracked_points(
+        self, ys: FloatArray, *, n_rows: int = MAX_POINTS_PER_WHEEL
+    ) -> list[list[ContactPointGeometry | None]]:
+        """Candidates at every y of the ascending grid ``ys``, in rows that follow each point.
+
+        Tracking starts at the node nearest y = 0 (candidates in rows by u, field side first, so
+        the centred tread point is row 0) and runs outwards in both directions. At each step a
+        candidate within TRACK_DU_MAX (in u) of a point of the previous node continues it and
+        keeps its row (closest pairs first); a new candidate takes the lowest row that was free
+        at the previous node too (a row reused at once would be interpolated between two
+        different points). Without such a row the new candidates with the largest gaps are
+        left out.
+        """
+        ys = np.asarray(ys, dtype=np.float64)
+        if ys.ndim != 1 or len(ys) < 2 or np.any(np.diff(ys) <= 0.0):
+            raise ValueError("ys must be a strictly ascending 1-D grid")
+        rows: list[list[ContactPointGeometry | None]] = [[None] * n_rows for _ in ys]
+        i0 = int(np.argmin(np.abs(ys)))
+        start = sorted(self.candidates(float(ys[i0])), key=lambda c: c.u)[:n_rows]
+        rows[i0][: len(start)] = start
+        for order in (range(i0 + 1, len(ys)), range(i0 - 1, -1, -1)):
+            prev = rows[i0]
+            for i in order:
+                rows[i] = self._continue_rows(prev, self.candidates(float(ys[i])))
+                prev = rows[i]
         return rows
+
+    @staticmethod
+    def _continue_rows(
+        prev: list[ContactPointGeometry | None], cands: list[ContactPointGeometry]
+    ) -> list[ContactPointGeometry | None]:
+        """Rows at the next node: continuations keep their row, new points take free rows."""
+        out: list[ContactPointGeometry | None] = [None] * len(prev)
+        pairs = sorted(
+            (abs(c.u - p.u), r, k)
+            for r, p in enumerate(prev)
+            if p is not None
+            for k, c in enumerate(cands)
+            if abs(c.u - p.u) <= TRACK_DU_MAX
+        )
+        used: set[int] = set()
+        for _du, r, k in pairs:
+            if out[r] is None and k not in used:
+                out[r] = cands[k]
+                used.add(k)
+        free = [r for r in range(len(prev)) if prev[r] is None and out[r] is None]
+        new = sorted((c for k, c in enumerate(cands) if k not in used), key=lambda c: c.gap)
+        for r, c in zip(free, new, strict=False):
+            out[r] = c
+        return out
 
 
 def geometry_from_config(cfg: object) -> WheelRollerGeometry:
@@ -175,11 +221,14 @@ def build_geometry_table(cfg: object, *, n_points: int) -> tuple[FloatArray, flo
     e_star = plane_strain_modulus(
         cfg.youngs_modulus, cfg.poisson_ratio, cfg.youngs_modulus, cfg.poisson_ratio
     )
-    for i, y in enumerate(ys):
-        for p, c in enumerate(geo.contact_points(float(y), n_points=n_points)):
-            if c is None:
-                continue
-            _fill(geom, p, i, c, e_star=e_star, nu=cfg.poisson_ratio)
+    if n_points == 1:
+        points = [geo.contact_points(float(y), n_points=1) for y in ys]
+    else:
+        points = geo.tracked_points(ys, n_rows=MAX_POINTS_PER_WHEEL)
+    for i, row in enumerate(points):
+        for p, c in enumerate(row):
+            if c is not None:
+                _fill(geom, p, i, c, e_star=e_star, nu=cfg.poisson_ratio)
     return geom, float(ys[0]), dy
 
 

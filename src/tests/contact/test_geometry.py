@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -18,6 +19,18 @@ from rig_core.contact.profiles import ZONE_TREAD
 
 CFG = load_contact_config()
 GEO = geometry_from_config(CFG)
+
+# The worn profile of the 2026-12-13 calibration (docs/validation.md), fixed here: with it the
+# zone rule of the old multi-point table moved the flange point between rows while in contact.
+WORN_PROFILE = {
+    "tread_slope": 0.0287,
+    "tread_radius": 0.2259,
+    "root_radius": 0.0065,
+    "root_u": 0.004653,
+}
+WORN_CFG = dataclasses.replace(
+    CFG, profile={**CFG.profile, **WORN_PROFILE}, roller_crown_radius=0.130
+)
 
 
 @pytest.fixture(scope="module")
@@ -117,16 +130,58 @@ def test_multi_point_two_point_contact_near_flange(m3) -> None:
     assert GEO.wheel.zone(np.array([m3.geom[0, kn.G_YPROF, i0]]))[0] == ZONE_TREAD
 
 
-def test_no_point_appears_or_vanishes_in_contact(m3) -> None:
+def _assert_no_point_appears_or_vanishes_in_contact(m: ContactModel) -> None:
     # rigid wheelset resting on its lowest point: every row that changes validity between
     # neighbouring nodes must be separated (gap above the minimum) there
-    g = np.where(m3.geom[:, kn.G_VALID] > 0.5, m3.geom[:, kn.G_GAP], np.inf)
+    g = np.where(m.geom[:, kn.G_VALID] > 0.5, m.geom[:, kn.G_GAP], np.inf)
     gmin = g.min(axis=0)
     for p in range(3):
-        v = m3.geom[p, kn.G_VALID] > 0.5
+        v = m.geom[p, kn.G_VALID] > 0.5
         for i in np.nonzero(v[:-1] != v[1:])[0]:
             j = i if v[i] else i + 1
             assert g[p, j] - gmin[j] > 5e-6, (p, i)
+
+
+def _assert_rows_continuous(m: ContactModel) -> None:
+    # Envelope theorem: a point that continues between two nodes has d gap/dy = -tan(gamma).
+    # For tan(gamma) monotonic over the step, the trapezoid rule misses by at most half the
+    # step times its change; a row that switches to another point breaks this by far.
+    tg = np.tan(m.geom[:, kn.G_GAMMA])
+    gap = m.geom[:, kn.G_GAP]
+    for p in range(3):
+        v = m.geom[p, kn.G_VALID] > 0.5
+        for i in np.nonzero(v[:-1] & v[1:])[0]:
+            pred = -0.5 * m.dy * (tg[p, i] + tg[p, i + 1])
+            bound = 0.5 * m.dy * abs(tg[p, i + 1] - tg[p, i]) + 1e-8
+            assert abs(gap[p, i + 1] - gap[p, i] - pred) <= bound, (p, i)
+
+
+def test_no_point_appears_or_vanishes_in_contact(m3) -> None:
+    _assert_no_point_appears_or_vanishes_in_contact(m3)
+
+
+def test_multi_point_rows_follow_each_point(m3) -> None:
+    _assert_rows_continuous(m3)
+
+
+def test_worn_profile_flange_point_keeps_its_row() -> None:
+    """The old failure: on the calibrated worn profile the single contact slides from the wide
+    flange root onto the flank (y about 3.2 - 3.6 mm); it must stay in one row."""
+    m = ContactModel.from_config(config=WORN_CFG, n_points=3)
+    _assert_no_point_appears_or_vanishes_in_contact(m)
+    _assert_rows_continuous(m)
+    geo = geometry_from_config(WORN_CFG)
+    grid = m.y_min + m.dy * np.arange(m.geom.shape[2])
+    i = int(np.argmin(np.abs(grid - 0.005)))
+    # at 5 mm the only point is on the flange flank or tip, in the row it took on the root
+    p = int(np.argmax(m.geom[:, kn.G_VALID, i]))
+    assert m.geom[:, kn.G_VALID, i].sum() == 1.0
+    assert m.geom[p, kn.G_YPROF, i] > geo.wheel.u_root_end
+    v = m.geom[p, kn.G_VALID] > 0.5
+    k = i
+    while v[k - 1]:
+        k -= 1
+    assert m.geom[p, kn.G_YPROF, k] < geo.wheel.u_root_end  # the row began on the root side
 
 
 def test_conicity_from_tables_matches_direct_computation(m1) -> None:
