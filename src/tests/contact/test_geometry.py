@@ -11,6 +11,7 @@ import pytest
 from rig_core.contact import ContactModel, WheelsetState, load_contact_config
 from rig_core.contact import kernels as kn
 from rig_core.contact.geometry import (
+    TRACK_DU_MAX,
     equivalent_conicity,
     geometry_from_config,
     rolling_radius_difference,
@@ -78,12 +79,13 @@ def test_centred_wheelset_gives_symmetric_contacts(n_points: int, m1, m3) -> Non
     assert total[kn.L_FZ] == pytest.approx(fz_expected, rel=1e-12)
 
 
-def _brute_force_gaps(y: float) -> tuple[float, float]:
+def _brute_force_gaps(y: float) -> tuple[float, float, float]:
     """Independent check: min vertical gap over tread and flange side, by sampling the WHEEL
-    profile and interpolating the roller surface (the table samples the roller instead)."""
+    profile and interpolating the roller surface (the table samples the roller instead); plus
+    the contact angle at the flange-side minimum."""
     w = GEO.wheel
     u = np.linspace(-0.009, w.u_tip, 200001)
-    h, _, _ = w.evaluate(u)
+    h, dh, _ = w.evaluate(u)
     s_roller = u + GEO.s_nominal - y  # roller offset below each wheel point
     s_grid = np.linspace(-GEO.roller.face_end, GEO.roller.face_end, 400001)
     d_grid, _, _ = GEO.roller.by_offset(s_grid)
@@ -91,13 +93,20 @@ def _brute_force_gaps(y: float) -> tuple[float, float]:
     d0 = GEO.roller.by_offset(np.array([GEO.s_nominal]))[0][0]
     gap = (d - d0) - h
     tread = u < w.root_u
-    return float(np.min(gap[tread])), float(np.min(gap[~tread]))
+    k = int(np.argmin(np.where(tread, np.inf, gap)))
+    return float(np.min(gap[tread])), float(gap[k]), math.atan(float(dh[k]))
+
+
+# Flange-side contact must begin below the paper's 3.5 mm front displacement under 850 N
+# (Sec. 3.3; the flange is what bounds it) and leave the tread to the small amplitudes of the
+# linear hunting analysis (conicity quoted at 1 mm).
+FLANGE_CONTACT_RANGE = (0.001, 0.0035)
 
 
 def test_flange_contact_appears_at_expected_displacement(m1) -> None:
     # expected: where the independent brute-force flange-side gap falls below the tread gap
-    ys = np.arange(0.0025, 0.0040, 0.00001)
-    diff = np.array([np.subtract(*_brute_force_gaps(float(y))) for y in ys])
+    ys = np.arange(0.0005, 0.0040, 0.00002)
+    diff = np.array([np.subtract(*_brute_force_gaps(float(y))[:2]) for y in ys])
     k = int(np.argmax(diff > 0.0))
     assert k > 0
     y_exp = ys[k - 1] + (ys[k] - ys[k - 1]) * (-diff[k - 1]) / (diff[k] - diff[k - 1])
@@ -107,13 +116,13 @@ def test_flange_contact_appears_at_expected_displacement(m1) -> None:
     on_flange = (yprof >= GEO.wheel.root_u) & (grid > 0)
     y_tab = grid[np.argmax(on_flange)]
     assert abs(y_tab - y_exp) <= m1.dy + 1e-6
-    # Flange contact must bound the paper's 3.5 mm front displacement under 850 N (Sec. 3.3),
-    # which the calibration of profile.root_u targets, and leave the tread to small amplitudes.
-    assert 0.0028 < y_exp < 0.0035
-    # the contact angle jumps from the tread to the flange root
+    assert FLANGE_CONTACT_RANGE[0] < y_exp < FLANGE_CONTACT_RANGE[1]
+    # the contact angle jumps from the tread to the flange-side point of the brute force
     i = int(np.argmax(on_flange))
     assert m1.geom[0, kn.G_GAMMA, i - 1] < 0.15
-    assert m1.geom[0, kn.G_GAMMA, i] > 0.5
+    gam_flange = _brute_force_gaps(float(grid[i]))[2]
+    assert gam_flange > 0.3
+    assert m1.geom[0, kn.G_GAMMA, i] == pytest.approx(gam_flange, abs=0.01)
 
 
 def test_multi_point_two_point_contact_near_flange(m3) -> None:
@@ -124,7 +133,7 @@ def test_multi_point_two_point_contact_near_flange(m3) -> None:
     dgap = m3.geom[1, kn.G_GAP] - m3.geom[0, kn.G_GAP]
     k = np.nonzero(both[:-1] & (dgap[:-1] > 0) & (dgap[1:] <= 0))[0]
     assert len(k) == 1
-    assert 0.0028 < grid[k[0]] < 0.0035  # as in the single-point test above
+    assert FLANGE_CONTACT_RANGE[0] < grid[k[0]] < FLANGE_CONTACT_RANGE[1]
     # no tread point on the flange side of the profile, and row 0 is on the tread while centred
     i0 = round(-m3.y_min / m3.dy)
     assert GEO.wheel.zone(np.array([m3.geom[0, kn.G_YPROF, i0]]))[0] == ZONE_TREAD
@@ -184,23 +193,43 @@ def test_worn_profile_flange_point_keeps_its_row() -> None:
     assert m.geom[p, kn.G_YPROF, k] < geo.wheel.u_root_end  # the row began on the root side
 
 
+def _direct_radius(y: float) -> float:
+    c = GEO.contact_points(y, n_points=1)[0]
+    assert c is not None
+    return c.rolling_radius
+
+
+def _jump_in_interval(m, y: float) -> float:
+    """|r jump| if the single contact jumps to another point within the table interval of y."""
+    i = math.floor((y - m.y_min) / m.dy)
+    y0 = m.y_min + i * m.dy
+    a, b = (GEO.contact_points(yy, n_points=1)[0] for yy in (y0, y0 + m.dy))
+    assert a is not None and b is not None
+    return abs(b.rolling_radius - a.rolling_radius) if abs(b.u - a.u) > TRACK_DU_MAX else 0.0
+
+
 def test_conicity_from_tables_matches_direct_computation(m1) -> None:
+    n = 64
+    t = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
     for amp in (0.0005, 0.001, 0.002, 0.003):
-        lam_tab = equivalent_conicity(m1.geom, m1.y_min, m1.dy, amp, n_phase=64)
-        t = (np.arange(64) + 0.5) * (2.0 * math.pi / 64)
-        dr = []
-        for x in t:
-            y = amp * math.sin(x)
-            cl = GEO.contact_points(y, n_points=1)[0]
-            cr = GEO.contact_points(-y, n_points=1)[0]
-            dr.append(cl.rolling_radius - cr.rolling_radius)
-        lam_dir = float(
-            np.sum(0.5 * np.array(dr) * np.sin(t)) * (2 * math.pi / 64) / (math.pi * amp)
+        lam_tab = equivalent_conicity(m1.geom, m1.y_min, m1.dy, amp, n_phase=n)
+        ys = amp * np.sin(t)
+        dr = np.array([_direct_radius(y) - _direct_radius(-y) for y in ys])
+        lam_dir = float(np.sum(0.5 * dr * np.sin(t)) * (2 * math.pi / n) / (math.pi * amp))
+        # Where the contact jumps (tread -> flange root) the table interpolates linearly over
+        # the one 50 um interval that holds the jump, while the direct search steps: a phase
+        # sample in that interval may be off by up to the jump height J. Its weight in the
+        # harmonic sum is |sin t| / (n A) (half of dr, times 2 pi / n, over pi A).
+        jump_bound = sum(
+            (_jump_in_interval(m1, y) + _jump_in_interval(m1, -y)) * abs(math.sin(x)) / (n * amp)
+            for x, y in zip(t, ys, strict=True)
         )
-        assert lam_tab == pytest.approx(lam_dir, rel=2e-3)
-    # small-amplitude conicity of the worn tread: R_t/(R_t - R_c) times the 1:20 slope
+        assert abs(lam_tab - lam_dir) <= 2e-3 * abs(lam_dir) + jump_bound, amp
+    # small-amplitude conicity of the hollow-worn tread: R_t/(R_t - R_c) times the cone slope
+    w = GEO.wheel
     lam0 = equivalent_conicity(m1.geom, m1.y_min, m1.dy, 0.0002)
-    assert lam0 == pytest.approx(0.05 * 0.120 / (0.120 - 0.075), rel=0.03)
+    expected = w.tread_slope * w.tread_radius / (w.tread_radius - CFG.roller_crown_radius)
+    assert lam0 == pytest.approx(expected, rel=0.03)
 
 
 def test_cone_limit_rolling_radius_difference(m1) -> None:
