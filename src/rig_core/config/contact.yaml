@@ -13,8 +13,10 @@ geometry:
   contact_half_distance: 0.1420
   # Roller radius: the paper's roller CG height 0.20 m (Table 3); R_roller / R_wheel = 1.74.
   roller_radius: 0.200
-  # Roller crown radius: 1:4 of the 300 mm crown of a UIC60-type rail head (physics notes).
-  roller_crown_radius: 0.075
+  # Roller crown radius: fitted in the documented plausible range 50 - 150 mm (200 - 600 mm
+  # full scale: new rail heads 254 - 300 mm, e.g. UIC60's 300 mm = 75 mm here, up to worn /
+  # flattened crowns); docs/validation.md.
+  roller_crown_radius: 0.13000  # [CAL] calibrated by rig_core.validation.calibrate on 2026-12-13 against run-down critical speed 31.0 km/h (real-time model, from 67 km/h at -3 km/h/s; grid step 2.5 mm) (achieved 30.41); search range [0.12, 0.15]
   # Lateral grid of the lookup tables: wheelset displacement range and number of nodes.
   table_y_min: -0.012
   table_y_max: 0.012
@@ -23,12 +25,11 @@ geometry:
 # Wheel profile (1:4 scale, our approximation of a moderately worn freight profile; the LW3
 # drawing is not public). See rig_core/contact/profiles.py and docs/contact.md. Lengths in m.
 profile:
-  tread_slope: 0.05       # 1:20 cone at the tape circle (nominal freight tread slope)
-  tread_radius: 0.120     # hollow-worn tread arc, 480 mm full scale (estimate)
+  tread_slope: 0.0287  # [CAL] screened by rig_core.validation.calibrate (docs/validation.md, random screening of worn-profile shapes in [0.025, 0.075]); not re-fitted
+  tread_radius: 0.2259  # [CAL] screened by rig_core.validation.calibrate (docs/validation.md, random screening of worn-profile shapes in [0.1, 0.3]); not re-fitted
   field_u: -0.005         # the tread arc ends 5 mm on the field side; straight line beyond
-  root_u: 0.006458  # [CAL] calibrated by rig_core.validation.calibrate on 2026-12-13 against max front wheelset lateral 3.5 mm under 850 N (achieved 3.5); search range [0.004, 0.0075]
-                          # (just beyond the paper's 3.5 mm under 850 N; to be calibrated)
-  root_radius: 0.004      # 16 mm full scale
+  root_u: 0.004653  # [CAL] calibrated by rig_core.validation.calibrate on 2026-12-13 against max front wheelset lateral 3.5 mm under 850 N (achieved 3.498); search range [0.004, 0.0075]
+  root_radius: 0.0065  # [CAL] screened by rig_core.validation.calibrate (docs/validation.md, random screening of worn-profile shapes in [0.003, 0.0075]); not re-fitted
   flank_angle: 70.0       # degrees, typical freight flange angle
   tip_radius: 0.003       # 12 mm full scale
   flange_height: 0.00725  # 29 mm full scale above the tape circle

@@ -26,12 +26,6 @@ from rig_core.validation.report import (
     outcome_row,
 )
 
-NO_HYSTERESIS = (
-    "committed profile has conicity falling with amplitude (supercritical hunting): run-down and "
-    "linear critical speed coincide near 64 km/h; the calibrated worn profile that passes this "
-    "row (docs/validation.md) breaks two contact-table invariant tests, so it is not committed"
-)
-
 
 @pytest.fixture(scope="module")
 def report() -> ValidationReport:
@@ -49,6 +43,7 @@ def _row(rep: ValidationReport, target: str) -> Row:
         "stable_35_undisturbed",
         "stable_35_disturbed",
         "stable_54_6_undisturbed",
+        "hunting_54_6_disturbed",
         "hunting_67_undisturbed",
         "onset_67_undisturbed",
         "lateral_850_max_front",
@@ -63,20 +58,25 @@ def test_row_passes(report: ValidationReport, target: str) -> None:
     assert r.passed, r
 
 
-@pytest.mark.xfail(strict=True, reason=NO_HYSTERESIS)
 def test_critical_speed_rundown(report: ValidationReport) -> None:
     r = _row(report, "critical_speed_rundown")
     assert isinstance(r.model, float) and abs(r.model - 31.0) <= CRITICAL_SPEED_TOL_KMH
 
 
-@pytest.mark.xfail(strict=True, reason=NO_HYSTERESIS)
-def test_hunting_54_6_only_after_displacement(report: ValidationReport) -> None:
-    assert _row(report, "hunting_54_6_disturbed").model == "hunting"
+def test_rundown_shows_hysteresis(report: ValidationReport) -> None:
+    """Subcritical hunting: the limit cycle survives far below the linear critical speed."""
+    r = _row(report, "critical_speed_rundown")
+    v_lin = report.linear["realtime"].critical_speed * 3.6
+    assert isinstance(r.model, float) and r.model <= v_lin - 15.0
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="850 N on the rear wheelset alone pushes it to flange contact (3.5 mm), paper 2.5 mm",
+    reason=(
+        "850 N exceeds a wheelset's creep-force capacity, so a pushed rear wheelset reaches the "
+        "flange (3.5 mm in case 'rear'; in case 'both' it climbs the flange, 9.6 mm); "
+        "paper 2.5 mm, see docs/validation.md"
+    ),
 )
 def test_lateral_rear(report: ValidationReport) -> None:
     r = _row(report, "lateral_850_max_rear")
