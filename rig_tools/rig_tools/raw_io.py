@@ -1,0 +1,97 @@
+"""Polled raw subscriptions: take serialized samples when the node is ready for them.
+
+An executor wakes Python once per sample (35-60 us of CPU per sample here, see
+docs/tools.md); a 1 kHz loop that only needs "everything since the last frame" can instead take
+the samples itself, in a batch, from a subscription no executor spins. The middleware keeps
+receiving into the reader history in its own threads meanwhile, and stamps each sample with its
+receive time, so a batch loses neither samples (within the history depth) nor arrival times.
+
+``RawReader.wait`` blocks on one or more readers (and a stop guard) for the loops that must
+react to a sample at once (the lockstep simulator, the brake controller).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+# rclpy's C extension: the executors' own take and wait primitives. rclpy 7 (Jazzy) exposes no
+# public batch take or free-standing wait set; these are the calls its executors and
+# rclpy.wait_for_message make.
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+
+class RawReader:
+    """A subscription on ``io_node`` (a node that no executor spins) taken in batches.
+
+    Args:
+        io_node: the node that owns the subscription; it must not be added to an executor,
+            or the executor would take the samples first.
+        msg_type, topic, qos: as for ``Node.create_subscription``.
+    """
+
+    def __init__(self, io_node: Node, msg_type: Any, topic: str, qos: QoSProfile) -> None:
+        self.msg_type = msg_type
+        self.topic = topic
+        self.subscription = io_node.create_subscription(
+            msg_type, topic, _never_called, qos, raw=True
+        )
+
+    def take(self) -> Iterator[tuple[bytes, int]]:
+        """Every sample received since the last take: (serialized bytes, receive time [ns of
+        the system clock])."""
+        handle = self.subscription.handle
+        with handle:
+            while True:
+                taken = handle.take_message(self.msg_type, True)
+                if taken is None:
+                    return
+                data, info = taken
+                yield data, info["received_timestamp"]
+
+    def take_latest(self) -> tuple[bytes, int] | None:
+        """Only the newest sample (the older ones are taken and dropped)."""
+        latest = None
+        for sample in self.take():
+            latest = sample
+        return latest
+
+
+class ReaderWait:
+    """Blocks until one of ``readers`` has a sample, ``wake()`` is called, or a timeout."""
+
+    def __init__(self, io_node: Node, readers: Sequence[RawReader]) -> None:
+        self.readers = list(readers)
+        self._guard = io_node.create_guard_condition(_never_called)
+        self._wait_set = _rclpy.WaitSet(
+            len(self.readers), 1, 0, 0, 0, 0, io_node.context.handle
+        )
+
+    def wait(self, timeout_s: float) -> bool:
+        """True if a reader has data (or ``wake`` was called), False on timeout."""
+        ws = self._wait_set
+        ws.clear_entities()
+        for reader in self.readers:
+            ws.add_subscription(reader.subscription.handle)
+        ws.add_guard_condition(self._guard.handle)
+        ws.wait(max(0, int(timeout_s * 1e9)))
+        return bool(ws.get_ready_entities("subscription")) or bool(
+            ws.get_ready_entities("guard_condition")
+        )
+
+    def wake(self) -> None:
+        """Release a waiting ``wait`` (from another thread, e.g. a stop request)."""
+        self._guard.trigger()
+
+
+def _never_called(*_args: object) -> None:  # pragma: no cover - no executor spins io nodes
+    raise RuntimeError("a polled reader's callback was called: its node is being spun")
+
+
+def system_to_steady_offset_ns() -> int:
+    """steady - system clock now [ns]: converts the middleware's receive stamps (system clock)
+    to the monotonic clock the monitors use."""
+    return time.monotonic_ns() - time.time_ns()

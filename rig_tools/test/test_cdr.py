@@ -1,0 +1,73 @@
+"""CDR byte layouts against rclpy's own serializer, for every message of the 1 kHz streams."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from rig_msgs.msg import BrakeCommand, ContactState, ContactStates, RigState, StepTiming
+from rig_tools import cdr
+
+
+def sample_messages() -> list[object]:
+    js = JointState(name=["front_wheelset", "rear_wheelset", "r"], position=[1.0, 2.0, 3.0],
+                    velocity=[4.0, 5.0, 6.0], effort=[])
+    js.header.frame_id = "rig"
+    state = RigState(sequence=7, sim_time=0.007, friction_set="rig_wet", healthy=True)
+    state.header.frame_id = "a"  # odd lengths move every later field
+    contacts = ContactStates(sequence=3, contacts=[
+        ContactState(wheelset=1, side=0, point=2, active=True, normal_force=370.5,
+                     semi_axis_b=1e-3) for _ in range(3)])
+    cmd = BrakeCommand(state_sequence=9, enable=True, command_type=2, torque=[1.5, 2.5],
+                       slip_reference=[0.2, 0.1], compute_time_ns=123)
+    timing = StepTiming(sequence=2**40, steps=4, period_ns=1_000_000, lateness_ns=-5,
+                        overrun=True, total_ns=77)
+    return [js, state, contacts, cmd, timing, Clock()]
+
+
+@pytest.mark.parametrize("msg", sample_messages(), ids=lambda m: type(m).__name__)
+def test_image_equals_rclpy_serialization_and_writes_in_place(msg: object) -> None:
+    image = cdr.MessageImage(msg)
+    assert deserialize_message(image.payload(), type(msg)) == msg
+    reference = serialize_message(msg)  # its alignment bytes are uninitialised memory
+    assert len(image.payload()) <= len(reference)
+    # write every scalar field through its view and read it back through rclpy
+    rng = np.random.default_rng(1)
+    expected = {}
+    for path, f in image.fields.items():
+        view = image.view(path)
+        values = rng.integers(0, 2, f.count) if f.dtype == "u1" else rng.integers(1, 100, f.count)
+        view[:] = values
+        expected[path] = values
+    back = deserialize_message(image.payload(), type(msg))
+    for path, values in expected.items():
+        obj = back
+        for part in path.replace("]", "").replace("[", ".").split("."):
+            obj = obj[int(part)] if part.isdigit() else getattr(obj, part)
+        got = np.atleast_1d(np.asarray(obj, dtype=float))
+        np.testing.assert_array_equal(got, np.asarray(values, dtype=float), err_msg=path)
+
+
+def test_reader_follows_layout_changes() -> None:
+    reader = cdr.LayoutReader(JointState, ["header.stamp.sec", "velocity"])
+    for frame_id, names in [("rig", ["a", "b"]), ("rig", ["a", "b"]), ("x" * 5, ["abc", "d"]),
+                            ("", ["a", "b", "c"])]:
+        js = JointState(name=names, velocity=[float(i) + 0.5 for i in range(len(names))])
+        js.header.frame_id = frame_id
+        js.header.stamp.sec = len(frame_id)
+        sec, vel = reader.read(serialize_message(js))
+        assert sec == len(frame_id)
+        np.testing.assert_array_equal(vel, js.velocity)
+
+
+def test_stamp_and_unknown_field() -> None:
+    msg = RigState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345
+    assert cdr.stamp_ns(serialize_message(msg)) == 12_000_000_345
+    with pytest.raises(cdr.CdrLayoutError, match="no primitive field 'nope'"):
+        cdr.MessageImage(msg).view("nope")
+    with pytest.raises(cdr.CdrLayoutError, match=r"no primitive fields \['nope'\]"):
+        cdr.LayoutReader(RigState, ["nope"]).read(serialize_message(msg))
