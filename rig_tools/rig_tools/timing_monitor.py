@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -49,7 +50,8 @@ from rig_core.timing import (
     evaluate_rtf,
 )
 from rig_msgs.msg import BrakeCommand, RigState, StepTiming
-from rig_tools import contract, diagnostics
+from rig_tools import cdr, contract, diagnostics
+from rig_tools.cdr import LayoutReader
 from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
     ConfigError,
@@ -58,6 +60,7 @@ from rig_tools.params import (
     declare_int,
     declare_str,
 )
+from rig_tools.raw_io import RawReader
 
 NODE_NAME = "timing_monitor"
 SIM_FRAME = "sim_frame"
@@ -179,11 +182,35 @@ class TimingMonitor(Node):
             history=HistoryPolicy.KEEP_LAST,
             depth=max(contract.STREAM_QOS.depth, history_depth),
         )
-        self.create_subscription(StepTiming, contract.STEP_TIMING, self._on_timing, qos)
-        self.create_subscription(RigState, contract.RIG_STATE, self._on_state, qos)
-        self.create_subscription(JointState, contract.JOINT_STATES, self._on_joints, qos)
-        self.create_subscription(BrakeCommand, contract.BRAKE_COMMAND, self._on_command, qos)
+        poll_period = declare_float(
+            self, "poll_period_s", 0.01,
+            "how often the streams are taken from the middleware; arrival times are the "
+            "middleware's receive stamps, so this sets only the batch size [s]",
+            low=0.001, high=1.0,
+        )
+        # The 1 kHz streams are taken in batches from a node no executor spins (rig_tools.raw_io):
+        # one wake-up per poll instead of one per sample.
+        self._io_node = rclpy.create_node(
+            f"{self.get_name()}_io", context=self.context, start_parameter_services=False
+        )
+        self._inputs: list[tuple[RawReader, Any]] = [
+            (RawReader(self._io_node, StepTiming, contract.STEP_TIMING, qos), self._on_timing),
+            (RawReader(self._io_node, RigState, contract.RIG_STATE, qos), self._on_state),
+            (RawReader(self._io_node, JointState, contract.JOINT_STATES, qos), self._on_joints),
+            (RawReader(self._io_node, BrakeCommand, contract.BRAKE_COMMAND, qos),
+             self._on_command),
+        ]
+        self._timing_fields = LayoutReader(StepTiming, [
+            "sequence", "frame_start_ns", "deadline_ns", "lateness_ns", "overrun", "total_ns",
+        ])
+        self._state_fields = LayoutReader(RigState, ["sequence"])
+        self._command_fields = LayoutReader(BrakeCommand, ["state_sequence", "compute_time_ns"])
+        self.create_timer(poll_period, self.poll)
         self.create_timer(check_period, self._check)
+
+    def destroy_node(self) -> None:
+        self._io_node.destroy_node()
+        super().destroy_node()
 
     @staticmethod
     def _thresholds(**kwargs: Any) -> Thresholds:
@@ -193,38 +220,48 @@ class TimingMonitor(Node):
             raise ConfigError(f"thresholds: {exc}") from exc
 
     # --- inputs -----------------------------------------------------------------------------
-    def _on_timing(self, msg: Any) -> None:
-        self.streams[contract.STEP_TIMING].record(sequence=msg.sequence)
-        paced = msg.deadline_ns != 0
+    def poll(self) -> None:
+        """Take every sample received since the last poll and record them in arrival order."""
+        to_steady = self._steady() - time.time_ns()  # receive stamps are system-clock times
+        batch = [
+            (received + to_steady, handler, data)
+            for reader, handler in self._inputs
+            for data, received in reader.take()
+        ]
+        batch.sort(key=lambda item: item[0])  # a command after the state it answers
+        for t_ns, handler, data in batch:
+            handler(data, t_ns)
+
+    def _on_timing(self, data: bytes, _t_ns: int) -> None:
+        seq, frame_start, deadline, lateness, overrun, total = self._timing_fields.read(data)
+        self.streams[contract.STEP_TIMING].record(sequence=seq)
         self.streams[SIM_FRAME].record(
-            t_ns=msg.frame_start_ns,
-            sequence=msg.sequence,
-            lateness_ns=msg.lateness_ns if paced else None,
-            overrun=bool(msg.overrun),
-            compute_ns=msg.total_ns,
+            t_ns=frame_start,
+            sequence=seq,
+            lateness_ns=lateness if deadline != 0 else None,  # 0: the frame was not paced
+            overrun=bool(overrun),
+            compute_ns=total,
         )
 
-    def _on_state(self, msg: Any) -> None:
-        now = self._steady()
-        stamp = contract.stamp_to_ns(msg.header.stamp)
-        self.streams[contract.RIG_STATE].record(t_ns=now, sequence=msg.sequence)
-        self.matcher.state(sequence=msg.sequence, stamp_ns=stamp, t_ns=now)
-        self.rtf.record(sim_ns=stamp, steady_ns=now)
+    def _on_state(self, data: bytes, t_ns: int) -> None:
+        stamp = cdr.stamp_ns(data)
+        (seq,) = self._state_fields.read(data)
+        self.streams[contract.RIG_STATE].record(t_ns=t_ns, sequence=seq)
+        self.matcher.state(sequence=seq, stamp_ns=stamp, t_ns=t_ns)
+        self.rtf.record(sim_ns=stamp, steady_ns=t_ns)
 
-    def _on_joints(self, msg: Any) -> None:
-        frame = round(contract.stamp_to_ns(msg.header.stamp) / self.frame_ns)
+    def _on_joints(self, data: bytes, _t_ns: int) -> None:
+        frame = round(cdr.stamp_ns(data) / self.frame_ns)
         self.streams[contract.JOINT_STATES].record(sequence=frame)
 
-    def _on_command(self, msg: Any) -> None:
-        now = self._steady()
+    def _on_command(self, data: bytes, t_ns: int) -> None:
+        state_sequence, compute_ns = self._command_fields.read(data)
         latency = self.matcher.command(
-            state_sequence=msg.state_sequence,
-            stamp_ns=contract.stamp_to_ns(msg.header.stamp),
-            t_ns=now,
+            state_sequence=state_sequence, stamp_ns=cdr.stamp_ns(data), t_ns=t_ns
         )
         self.streams[CONTROLLER].record(
-            t_ns=now,
-            compute_ns=msg.compute_time_ns,
+            t_ns=t_ns,
+            compute_ns=compute_ns,
             latency_ns=latency,
             lateness_ns=None if latency is None else latency - self.controller_deadline_ns,
         )
@@ -275,6 +312,7 @@ class TimingMonitor(Node):
         return statuses
 
     def _check(self) -> None:
+        self.poll()
         now = self._steady()
         grades = self.grade("interval")
         due = now - self._last_report >= int(self.report_period * 1e9)
@@ -365,6 +403,7 @@ def _monitor(node: TimingMonitor, stop: threading.Event) -> int:
         spin_until_stopped(node, stop=stop, executor=executor)
     finally:
         executor.shutdown()
+        node.poll()  # the samples since the last poll belong to the run
         path = node.write_summary()
         if path is not None:
             node.get_logger().info(f"timing summary written to {path.resolve()}")
