@@ -1,7 +1,9 @@
-"""Recorder node: raw subscriptions -> queue -> writer thread -> segmented rosbag2 recording.
+"""Recorder node: polled raw readers -> queue -> writer thread -> segmented rosbag2 recording.
 
-Subscriptions are raw (serialized CDR bytes, no deserialise-serialise round trip) with the QoS
-of the contract; the callbacks only stamp and enqueue. One writer thread owns the
+Readers are raw (serialized CDR bytes, no deserialise-serialise round trip) with the QoS of
+the contract, on a node no executor spins (rig_tools.raw_io): a timer takes every sample
+received since its last tick in one batch, with the middleware's receive stamp as the bag's log
+time, and enqueues the batch (one wake-up per poll, not per sample). One writer thread owns the
 :class:`~rig_tools.bag.SegmentedBagWriter`, so a slow disk or a segment roll-over never blocks
 the executor. SIGINT and SIGTERM stop the node; the open segment is closed in ``finally``.
 """
@@ -16,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -29,7 +32,6 @@ from rig_tools.bag import (
     TopicInfo,
     make_typestore,
     msg_dirs_of_packages,
-    wall_clock_ns,
 )
 from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
@@ -40,12 +42,13 @@ from rig_tools.params import (
     declare_str,
     declare_str_list,
 )
+from rig_tools.raw_io import RawReader
 
 NODE_NAME = "recorder"
 #: Interface packages whose .msg files are registered in the bag's typestore.
 CUSTOM_INTERFACE_PACKAGES = ("rig_msgs",)
 
-_Item = tuple[str, int, bytes] | TopicInfo
+_Item = list[tuple[int, str, bytes]] | TopicInfo  # a batch (log time, topic, data) or a topic
 
 
 class _WriterThread(threading.Thread):
@@ -66,7 +69,9 @@ class _WriterThread(threading.Thread):
                 if isinstance(item, TopicInfo):
                     self.writer.add_topic(item.topic, item.msgtype, item.qos)
                 else:
-                    self.writer.write(*item)
+                    write = self.writer.write
+                    for log_ns, topic, data in item:
+                        write(topic, log_ns, data)
         except BaseException as exc:  # reported by the node, which then stops
             self.error = exc
         finally:
@@ -106,6 +111,12 @@ class Recorder(Node):
             self, "discovery_period_s", 1.0,
             "how often topics of unknown type are looked up in the graph [s]", low=0.05, high=60.0,
         )
+        self.poll_period = declare_float(
+            self, "poll_period_s", 0.01,
+            "how often received samples are taken and queued for the writer (the bag's times "
+            "are the middleware's receive stamps, so this sets only the batch size) [s]",
+            low=0.001, high=1.0,
+        )
         self.history_depth = declare_int(
             self, "history_depth", 5000,
             "reader history per topic (messages the middleware holds while Python is busy); "
@@ -142,7 +153,10 @@ class Recorder(Node):
         self._closed_log: list[tuple[str, int]] = []
         self._closed_lock = threading.Lock()
         self.thread = _WriterThread(self.writer, self.items)
-        self._raw_subs: dict[str, Any] = {}
+        self._raw_subs: dict[str, RawReader] = {}
+        self._io_node = rclpy.create_node(
+            f"{self.get_name()}_io", context=self.context, start_parameter_services=False
+        )
         self.writer.open()
         try:
             for topic in self.topic_names:
@@ -165,6 +179,7 @@ class Recorder(Node):
         self.diag_pub = self.create_publisher(
             DiagnosticArray, contract.DIAGNOSTICS, contract.COMMAND_QOS
         )
+        self.create_timer(self.poll_period, self.poll)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f"recording {len(self.topic_names)} topics into {root.resolve()} "
@@ -183,17 +198,19 @@ class Recorder(Node):
             history=HistoryPolicy.KEEP_LAST,
             depth=max(base.depth, self.history_depth),
         )
-        put = self.items.put
+        self._raw_subs[topic] = RawReader(self._io_node, cls, topic, qos)
+
+    def poll(self) -> None:
+        """Enqueue every sample received since the last poll, in receive order."""
+        batch: list[tuple[int, str, bytes]] = []
         counts = self.received
-        clock = wall_clock_ns
-
-        def on_message(data: bytes, topic: str = topic) -> None:
-            put((topic, clock(), data))
-            counts[topic] += 1
-
-        self._raw_subs[topic] = self.create_subscription(
-            cls, topic, on_message, qos, raw=True
-        )
+        for topic, reader in self._raw_subs.items():
+            n = len(batch)
+            batch.extend((received, topic, data) for data, received in reader.take())
+            counts[topic] += len(batch) - n
+        if batch:
+            batch.sort(key=lambda item: item[0])
+            self.items.put(batch)
 
     def _discover(self) -> None:
         if not self._pending:
@@ -254,10 +271,10 @@ class Recorder(Node):
             self.thread.error = self.thread.error or BagError(f"queue over {self.max_queue}")
 
     def finish(self) -> BaseException | None:
-        """Stop taking messages, let the writer drain the queue and close the bag."""
-        for sub in self._raw_subs.values():
-            self.destroy_subscription(sub)
+        """Take the last samples, stop, let the writer drain the queue and close the bag."""
+        self.poll()
         self._raw_subs.clear()
+        self._io_node.destroy_node()
         self.items.put(None)
         self.thread.join()
         return self.thread.error
