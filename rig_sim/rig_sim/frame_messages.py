@@ -1,14 +1,15 @@
-"""Preallocated plant messages of one output frame, filled from a ``FrameOutput``.
+"""The plant messages of one output frame, as preallocated serialized images filled in place.
 
-The loop thread reuses the same message objects every frame (publishing serializes them at
-once), so a frame allocates no ROS message. Field semantics: docs/interfaces.md.
+The loop thread writes each frame's numbers straight into the CDR bytes of its messages
+(:class:`rig_tools.cdr.MessageImage`, checked against rclpy's serializer at start-up) and
+publishes the bytes raw: no ROS message object is built or converted per frame. Field
+semantics: docs/interfaces.md.
 """
 
 from __future__ import annotations
 
-import array
-
 import numpy as np
+from rig_tools.cdr import MessageImage
 from rig_tools.contract import FRAME_ID, JOINT_NAMES
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -27,14 +28,43 @@ _NS = 1_000_000_000
 #: ContactState float fields, in the order of rig_core.plant.CONTACT_FIELDS after "active".
 _CONTACT_FLOAT_FIELDS = CONTACT_FIELDS[1:]
 _COL_ACTIVE = CONTACT_FIELDS.index("active")
+#: StepTiming int64 fields written per frame, in the order fill_timing takes them.
+_TIMING_INT64 = (
+    "frame_start_ns", "deadline_ns", "lateness_ns", "contact_ns", "couplings_ns", "mass_ns",
+    "integrator_ns", "output_ns", "total_ns",
+)
 
 
-def _set_stamp(header: object, ns: int) -> None:
-    header.stamp.sec, header.stamp.nanosec = divmod(ns, _NS)  # type: ignore[attr-defined]
+class _Stamped:
+    """A message image with views on its header stamp."""
+
+    def __init__(self, msg: object) -> None:
+        getattr(msg, "header").frame_id = FRAME_ID  # noqa: B009 - every plant message has one
+        self.image = MessageImage(msg)
+        self._sec = self.image.view("header.stamp.sec")
+        self._nanosec = self.image.view("header.stamp.nanosec")
+
+    def stamp(self, ns: int) -> None:
+        self._sec[0], self._nanosec[0] = divmod(ns, _NS)
+
+
+class _StateImage(_Stamped):
+    def __init__(self, friction_set: str) -> None:
+        super().__init__(RigState(friction_set=friction_set))
+        view = self.image.view
+        self.sequence = view("sequence")
+        self.sim_time = view("sim_time")
+        self.roller_surface_speed = view("roller_surface_speed")
+        self.wheelset_slip = view("wheelset_slip")
+        self.wheelset_lateral = view("wheelset_lateral")
+        self.wheelset_yaw = view("wheelset_yaw")
+        self.friction_condition = view("friction_condition")
+        self.healthy = view("healthy")
 
 
 class FrameMessages:
-    """Holds and fills the messages of one frame.
+    """Holds and fills the messages of one frame; the ``*_payload`` methods give the bytes to
+    publish.
 
     Args:
         points_per_wheel: contact points reported per wheel (1 for the real-time model, 3 full).
@@ -42,30 +72,62 @@ class FrameMessages:
 
     def __init__(self, *, points_per_wheel: int) -> None:
         self.points_per_wheel = points_per_wheel
-        self.joint_states = JointState()
-        self.joint_states.header.frame_id = FRAME_ID
-        self.joint_states.name = list(JOINT_NAMES)
-        self.state = RigState()
-        self.state.header.frame_id = FRAME_ID
-        self.timing = StepTiming()
-        self.timing.header.frame_id = FRAME_ID
-        self.clock = Clock()
-        self.contacts = ContactStates()
-        self.contacts.header.frame_id = FRAME_ID
-        self._slots: list[int] = []
+        n_joints = len(JOINT_NAMES)
+        zeros = [0.0] * n_joints
+        self._joint = _Stamped(
+            JointState(name=list(JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros)
+        )
+        self._position = self._joint.image.view("position")
+        self._velocity = self._joint.image.view("velocity")
+        self._effort = self._joint.image.view("effort")
+        self._states: dict[str, _StateImage] = {}  # one image per friction set name
+        self._state = self._state_image("")
+
+        self._timing = _Stamped(StepTiming())
+        timing = self._timing.image
+        self._timing_sequence = timing.view("sequence")
+        self._timing_steps = timing.view("steps")
+        self._timing_period = timing.view("period_ns")
+        self._timing_overrun = timing.view("overrun")
+        self._timing_int64 = timing.elements("<i8")
+        self._timing_index = timing.element_index(list(_TIMING_INT64), "<i8")
+
+        # Contacts: which rows of the plant's contact table go to which message element.
+        slots: list[int] = []
         contacts: list[ContactState] = []
         for w in range(N_WHEELSETS):
             for s in range(2):
                 for p in range(points_per_wheel):
-                    self._slots.append((2 * w + s) * MAX_POINTS_PER_WHEEL + p)
+                    slots.append((2 * w + s) * MAX_POINTS_PER_WHEEL + p)
                     contacts.append(ContactState(wheelset=w, side=s, point=p))
-        self.contacts.contacts = contacts
+        self._contacts = _Stamped(ContactStates(contacts=contacts))
+        image = self._contacts.image
+        self._contacts_sequence = image.view("sequence")
+        self._slots = np.array(slots, dtype=np.intp)
+        self._contact_f64 = image.elements("<f8")
+        self._contact_float_index = np.array([
+            image.element_index([f"contacts[{i}].{name}" for name in _CONTACT_FLOAT_FIELDS], "<f8")
+            for i in range(len(slots))
+        ])
+        self._contact_u8 = image.elements("u1")
+        self._contact_active_index = image.element_index(
+            [f"contacts[{i}].active" for i in range(len(slots))], "u1"
+        )
+        self._clock = MessageImage(Clock())
+        self._clock_sec = self._clock.view("clock.sec")
+        self._clock_nanosec = self._clock.view("clock.nanosec")
+
         # Spin angles are integrated here (trapezoidal rule on the frame's speeds): the plant
         # contract reports speeds only.
         self.angle = np.zeros(N_WHEELSETS + N_ROLLERS)
         self._speed = np.zeros(N_WHEELSETS + N_ROLLERS)
         self._prev_speed = np.zeros(N_WHEELSETS + N_ROLLERS)
-        self._friction = np.zeros(N_ROLLERS, dtype=np.uint8)
+
+    def _state_image(self, friction_set: str) -> _StateImage:
+        image = self._states.get(friction_set)
+        if image is None:
+            image = self._states[friction_set] = _StateImage(friction_set)
+        return image
 
     def reset(self, out: FrameOutput) -> None:
         """Start the angle integration from the initial state ``out`` (angles 0)."""
@@ -89,35 +151,50 @@ class FrameMessages:
         self.angle += 0.5 * dt * (speed + self._prev_speed)
         self._prev_speed[:] = speed
 
-        js = self.joint_states
-        _set_stamp(js.header, stamp_ns)
-        js.position = array.array("d", self.angle.tolist())
-        js.velocity = array.array("d", speed.tolist())
-        js.effort = array.array("d", out.wheelset_torque.tolist() + out.roller_torque.tolist())
+        self._joint.stamp(stamp_ns)
+        self._position[:] = self.angle
+        self._velocity[:] = speed
+        self._effort[:N_WHEELSETS] = out.wheelset_torque
+        self._effort[N_WHEELSETS:] = out.roller_torque
 
-        st = self.state
-        _set_stamp(st.header, stamp_ns)
-        st.sequence = out.sequence
-        st.sim_time = out.sim_time
-        st.roller_surface_speed = np.asarray(out.roller_surface_speed, dtype=np.float64)
-        st.wheelset_slip = np.asarray(out.wheelset_slip, dtype=np.float64)
-        st.wheelset_lateral = np.asarray(out.wheelset_lateral, dtype=np.float64)
-        st.wheelset_yaw = np.asarray(out.wheelset_yaw, dtype=np.float64)
-        self._friction[:] = friction
-        st.friction_condition = self._friction
-        st.friction_set = friction_set
-        st.healthy = bool(out.healthy)
+        st = self._state = self._state_image(friction_set)
+        st.stamp(stamp_ns)
+        st.sequence[0] = out.sequence
+        st.sim_time[0] = out.sim_time
+        st.roller_surface_speed[:] = out.roller_surface_speed
+        st.wheelset_slip[:] = out.wheelset_slip
+        st.wheelset_lateral[:] = out.wheelset_lateral
+        st.wheelset_yaw[:] = out.wheelset_yaw
+        st.friction_condition[:] = friction
+        st.healthy[0] = bool(out.healthy)
 
-    def fill_contacts(self, out: FrameOutput, *, stamp_ns: int) -> None:
-        msg = self.contacts
-        _set_stamp(msg.header, stamp_ns)
-        msg.sequence = out.sequence
-        table = out.contacts
-        for contact, slot in zip(msg.contacts, self._slots, strict=True):
-            row = table[slot].tolist()
-            contact.active = row[_COL_ACTIVE] > 0.5
-            for col, name in enumerate(_CONTACT_FLOAT_FIELDS, start=1):
-                setattr(contact, name, row[col])
+    def joint_payload(self) -> bytes:
+        return self._joint.image.payload()
 
-    def fill_clock(self, stamp_ns: int) -> None:
-        self.clock.clock.sec, self.clock.clock.nanosec = divmod(stamp_ns, _NS)
+    def state_payload(self) -> bytes:
+        return self._state.image.payload()
+
+    def fill_timing(
+        self, *, stamp_ns: int, sequence: int, steps: int, period_ns: int, overrun: bool,
+        int64_fields: tuple[int, ...],
+    ) -> bytes:
+        """StepTiming of the frame; ``int64_fields`` in the order of ``_TIMING_INT64``."""
+        self._timing.stamp(stamp_ns)
+        self._timing_sequence[0] = sequence
+        self._timing_steps[0] = steps
+        self._timing_period[0] = period_ns
+        self._timing_overrun[0] = overrun
+        self._timing_int64[self._timing_index] = int64_fields
+        return self._timing.image.payload()
+
+    def fill_contacts(self, out: FrameOutput, *, stamp_ns: int) -> bytes:
+        self._contacts.stamp(stamp_ns)
+        self._contacts_sequence[0] = out.sequence
+        rows = np.asarray(out.contacts)[self._slots]
+        self._contact_f64[self._contact_float_index] = rows[:, 1:]
+        self._contact_u8[self._contact_active_index] = rows[:, _COL_ACTIVE] > 0.5
+        return self._contacts.image.payload()
+
+    def fill_clock(self, stamp_ns: int) -> bytes:
+        self._clock_sec[0], self._clock_nanosec[0] = divmod(stamp_ns, _NS)
+        return self._clock.payload()

@@ -1,10 +1,12 @@
 """``rig_sim_node``: the core multibody model behind the rig_msgs topic contract.
 
 Threads:
-    * the **loop thread** owns the model; per 1 ms frame it takes the latest valid brake
-      command, advances the model one frame (four 0.25 ms steps inside the model) and publishes
-      the frame's messages, all stamped with the simulated time of the frame;
-    * an **executor thread** (EventsExecutor) does only I/O: it copies incoming commands, friction
+    * the **loop thread** owns the model; per 1 ms frame it takes the brake commands received
+      since the last frame straight from the middleware (a polled raw reader, rig_tools.raw_io),
+      advances the model one frame (four 0.25 ms steps inside the model) and publishes the
+      frame's messages as preallocated serialized images (rig_sim.frame_messages), all stamped
+      with the simulated time of the frame;
+    * an **executor thread** (EventsExecutor) does only the low-rate I/O: it copies friction
       changes and forces into thread-safe hand-overs, serves the services and publishes the
       periodic /diagnostics;
     * the **main thread** waits for SIGINT/SIGTERM (or the end of a run with
@@ -35,6 +37,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
+from rig_tools.cdr import LayoutReader
+from rig_tools.raw_io import RawReader, ReaderWait
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -54,7 +58,7 @@ from rig_msgs.msg import BrakeCommand, ExternalForce, FrictionCondition
 from rig_msgs.srv import ApplyForce, SetFriction
 from rig_sim.config import ConfigError, Mode, SimConfig, declare_config
 from rig_sim.frame_messages import FrameMessages
-from rig_tools import contract, diagnostics
+from rig_tools import cdr, contract, diagnostics
 
 NODE_NAME = "rig_sim"
 STATUS_NAME = "rig_sim: plant"
@@ -183,8 +187,24 @@ class RigSimNode(Node):
         self.pub_clock = None
         if cfg.publish_clock and cfg.mode is not Mode.REALTIME:
             self.pub_clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
-        self.sub_command = self.create_subscription(
-            BrakeCommand, contract.BRAKE_COMMAND, self._on_command, contract.COMMAND_QOS
+        # Brake commands are taken by the loop thread itself at the start of each frame (and
+        # waited for in lockstep) from a reader no executor spins: no executor wake-up and no
+        # hand-over between threads per command (rig_tools.raw_io).
+        self._io_node = rclpy.create_node(
+            f"{self.get_name()}_io", context=self.context, start_parameter_services=False
+        )
+        command_qos = QoSProfile(
+            reliability=contract.COMMAND_QOS.reliability,
+            durability=contract.COMMAND_QOS.durability,
+            history=contract.COMMAND_QOS.history,
+            depth=max(contract.COMMAND_QOS.depth, 256),
+        )
+        self.command_reader = RawReader(
+            self._io_node, BrakeCommand, contract.BRAKE_COMMAND, command_qos
+        )
+        self._command_wait = ReaderWait(self._io_node, [self.command_reader])
+        self._command_fields = LayoutReader(
+            BrakeCommand, ["state_sequence", "enable", "command_type", "torque"]
         )
         self.create_subscription(
             FrictionCondition,
@@ -211,6 +231,12 @@ class RigSimNode(Node):
             f"duration={cfg.duration:g} s"
         )
 
+    def destroy_node(self) -> None:
+        io_node = getattr(self, "_io_node", None)
+        if io_node is not None:
+            io_node.destroy_node()
+        super().destroy_node()
+
     def activate(self) -> None:
         """Start the loop thread."""
         assert self.cfg is not None, "configure() first"
@@ -223,17 +249,38 @@ class RigSimNode(Node):
         self._stop.set()
         if self.cfg is not None:
             self.mailbox.close()
+            self._command_wait.wake()
         if self._thread is not None:
             self._thread.join(timeout)
             self._thread = None
 
     # ---------------------------------------------------------------------------------------
-    # I/O callbacks (executor thread)
+    # Brake commands (loop thread)
     # ---------------------------------------------------------------------------------------
-    def _on_command(self, msg: BrakeCommand) -> None:
-        now = time.monotonic_ns()
-        stamp_ns = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
-        seq = int(msg.state_sequence)
+    def _take_commands(self) -> None:
+        """Move the brake commands received since the last call into the mailbox."""
+        to_steady = time.monotonic_ns() - time.time_ns()  # receive stamps: system clock
+        for data, received in self.command_reader.take():
+            self._on_command(data, received + to_steady)
+
+    def _wait_for_answer(self, sequence: int, timeout: float) -> bool:
+        """Lockstep: take commands until one answers frame ``sequence`` (or later); False on
+        timeout or stop."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self._take_commands()
+            if self.mailbox.latest_answer >= sequence:
+                return True
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0 or self._stop.is_set():
+                return False
+            self._command_wait.wait(remaining)
+
+    def _on_command(self, data: bytes, now: int) -> None:
+        """One serialized BrakeCommand received at ``now`` [ns, monotonic]."""
+        stamp_ns = cdr.stamp_ns(data)
+        state_sequence, enable, command_type, torque = self._command_fields.read(data)
+        seq = state_sequence
         if seq == 0 and stamp_ns > 0:
             seq = stamp_ns // self.period_ns  # frame k has the stamp k * period here
         i = seq % _PUBLISH_RING
@@ -241,18 +288,21 @@ class RigSimNode(Node):
             latency = now - int(self._publish_ns[i])
             self.latency_total.add(latency)
             self.latency_window.add(latency)
-        torque = msg.torque
         self.mailbox.put(
             RawBrakeCommand(
                 stamp_ns=stamp_ns,
-                state_sequence=int(msg.state_sequence),
+                state_sequence=state_sequence,
                 answers=seq,
-                enable=bool(msg.enable),
-                command_type=int(msg.command_type),
+                enable=bool(enable),
+                command_type=command_type,
                 torque=(float(torque[0]), float(torque[1])),
                 received_ns=now,
             )
         )
+
+    # ---------------------------------------------------------------------------------------
+    # I/O callbacks (executor thread)
+    # ---------------------------------------------------------------------------------------
 
     def _check_friction(self, wheel: int, condition: int, parameter_set: str) -> str:
         if not -1 <= wheel < N_ROLLERS:
@@ -458,7 +508,7 @@ class RigSimNode(Node):
         deadline = time.monotonic() + cfg.lockstep_start_timeout
         while not self._stop.is_set() and time.monotonic() < deadline:
             if (
-                self.sub_command.get_publisher_count() > 0
+                self.command_reader.subscription.get_publisher_count() > 0
                 and self.pub_joint.get_subscription_count() > 0
             ):
                 time.sleep(0.2)  # let both directions finish matching
@@ -486,9 +536,7 @@ class RigSimNode(Node):
         t_prev = float(out.sim_time)
         self.sim_time = t_prev
         base_seq = int(out.sequence)  # 0 after reset
-        timing = msgs.timing
-        timing.period_ns = period_ns
-        timing.steps = self.steps_per_frame
+        steps = self.steps_per_frame
         self._wait_for_listeners()
         if lockstep:
             self._wait_for_controller()
@@ -510,6 +558,7 @@ class RigSimNode(Node):
                 woke = time.monotonic_ns()
                 deadline = 0
             # --- commands and operator inputs, at the start of the frame --------------------
+            self._take_commands()
             raws = self.mailbox.drain()
             if lockstep:
                 # Apply exactly the answers up to frame (last frame - lag), in order; later
@@ -565,36 +614,32 @@ class RigSimNode(Node):
                 friction=friction,
                 friction_set=set_name,
             )
-            self.pub_joint.publish(msgs.joint_states)
-            self.pub_state.publish(msgs.state)
+            self.pub_joint.publish(msgs.joint_payload())
+            self.pub_state.publish(msgs.state_payload())
             published = time.monotonic_ns()
             i = seq % _PUBLISH_RING
             self._publish_ns[i] = published
             self._publish_seq[i] = seq
             if seq % cfg.contact_rate_divider == 0:
-                msgs.fill_contacts(out, stamp_ns=stamp_ns)
-                self.pub_contacts.publish(msgs.contacts)
+                self.pub_contacts.publish(msgs.fill_contacts(out, stamp_ns=stamp_ns))
             if self.pub_clock is not None:
-                msgs.fill_clock(stamp_ns)
-                self.pub_clock.publish(msgs.clock)
+                self.pub_clock.publish(msgs.fill_clock(stamp_ns))
             # --- timing of the frame --------------------------------------------------------
             phases = out.phase_ns
-            timing.header.stamp.sec, timing.header.stamp.nanosec = divmod(stamp_ns, _NS)
-            timing.sequence = seq
-            timing.frame_start_ns = woke
-            timing.deadline_ns = deadline
             now = time.monotonic_ns()
             lateness = now - deadline if realtime else 0
-            timing.lateness_ns = lateness
             total = now - woke
-            timing.overrun = total > period_ns
-            timing.contact_ns = int(phases.get("contact", 0))
-            timing.couplings_ns = int(phases.get("couplings", 0))
-            timing.mass_ns = int(phases.get("mass", 0))
-            timing.integrator_ns = int(phases.get("integrator", 0))
-            timing.output_ns = int(phases.get("output", 0)) + (now - t_model1)
-            timing.total_ns = total
-            self.pub_timing.publish(timing)
+            overrun = total > period_ns
+            self.pub_timing.publish(msgs.fill_timing(
+                stamp_ns=stamp_ns, sequence=seq, steps=steps, period_ns=period_ns,
+                overrun=overrun,
+                int64_fields=(
+                    woke, deadline, lateness,
+                    phases.get("contact", 0), phases.get("couplings", 0), phases.get("mass", 0),
+                    phases.get("integrator", 0), phases.get("output", 0) + (now - t_model1),
+                    total,
+                ),
+            ))
             seq_done = seq
             self.frames += 1
             if t_prev >= warmup:
@@ -603,7 +648,7 @@ class RigSimNode(Node):
                     self.late_frames += 1
                 if realtime and lateness > self.max_lateness_ns:
                     self.max_lateness_ns = lateness
-                if timing.overrun:
+                if overrun:
                     self.overruns += 1
                 self._latency_on = True
             t_prev = float(out.sim_time)
@@ -625,9 +670,7 @@ class RigSimNode(Node):
             # --- lockstep: wait for the controller's answer to this frame -------------------
             wait_for = seq - cfg.lockstep_lag
             if lockstep and wait_for >= 1 and wait_for % cfg.lockstep_divider == 0:
-                answered = self.mailbox.wait_for_answer(
-                    sequence=wait_for, timeout=cfg.lockstep_timeout
-                )
+                answered = self._wait_for_answer(wait_for, cfg.lockstep_timeout)
                 if stop.is_set():
                     break
                 if not answered:

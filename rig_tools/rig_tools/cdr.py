@@ -177,6 +177,25 @@ class MessageImage:
     def payload(self) -> bytes:
         return bytes(self.buf)
 
+    def elements(self, dtype: str) -> np.ndarray:
+        """The whole message body as an array of ``dtype`` (from the end of the encapsulation
+        header, where CDR alignment counts from), to write many fields in one indexed store."""
+        size = np.dtype(dtype).itemsize
+        return np.frombuffer(
+            self.buf, dtype=dtype, count=(len(self.buf) - _HEADER) // size, offset=_HEADER
+        )
+
+    def element_index(self, paths: list[str], dtype: str) -> np.ndarray:
+        """Indices into ``elements(dtype)`` of the scalar fields ``paths`` (all of ``dtype``)."""
+        size = np.dtype(dtype).itemsize
+        index = []
+        for path in paths:
+            f = self.fields.get(path)
+            if f is None or np.dtype(f.dtype) != np.dtype(dtype) or not f.scalar:
+                raise CdrLayoutError(f"{self.msg_type.__name__}.{path} is not a {dtype} scalar")
+            index.append((f.offset - _HEADER) // size)  # aligned: divides exactly
+        return np.array(index, dtype=np.intp)
+
 
 class LayoutReader:
     """Reads primitive fields of received samples of one type, at cached offsets.
