@@ -11,6 +11,8 @@ Figures (one JSON object on the last line of stdout):
     cpu_pct               CPU of each process over the window, from /proc/<pid>/stat
                           utime + stime deltas, in % of one core (the machine has 200 %);
     suite_cpu_pct         their sum;
+    cpu_threads_pct       per process, CPU of each thread name (>= 0.5 %): where it goes
+                          (Python threads, the middleware's dds.* threads);
     lockstep_rtf          simulated time / wall time of a lockstep run with the same controller
                           (lockstep_lag 0: each frame waits for the answer to the last state);
     lockstep_rtf_lag1     the same, pipelined (lockstep_lag 1: the answer to frame k is
@@ -44,6 +46,20 @@ def cpu_ticks(pid: int) -> int:
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
     return int(fields[11]) + int(fields[12])  # fields 14 and 15 of proc(5)
+
+
+def thread_ticks(pid: int) -> dict[str, int]:
+    """utime + stime per thread name of a process [clock ticks] (same names summed)."""
+    out: dict[str, int] = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            text = (task / "stat").read_text()
+        except OSError:  # the thread ended meanwhile
+            continue
+        name = text[text.index("(") + 1 : text.rindex(")")]
+        fields = text.rsplit(")", 1)[1].split()
+        out[name] = out.get(name, 0) + int(fields[11]) + int(fields[12])
+    return out
 
 
 def installed(package: str, executable: str) -> bool:
@@ -150,9 +166,11 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
             raise RuntimeError(f"rig_sim did not reach the warm-up time; log:\n{log}")
         t0 = time.monotonic()
         ticks0 = {name: cpu_ticks(p.pid) for name, p in started.items()}
+        threads0 = {name: thread_ticks(p.pid) for name, p in started.items()}
         probe.spin_until(lambda: False, timeout=args.duration)
         t1 = time.monotonic()
         ticks1 = {name: cpu_ticks(p.pid) for name, p in started.items()}
+        threads1 = {name: thread_ticks(p.pid) for name, p in started.items()}
         # The next periodic status covers the whole window.
         n = probe.received.get(SIM_STATUS, 0)
         probe.spin_until(lambda: probe.received.get(SIM_STATUS, 0) > n, timeout=5.0)
@@ -167,12 +185,22 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
         name: round(100.0 * (ticks1[name] - ticks0[name]) / CLK_TCK / wall, 1)
         for name in started
     }
+    threads = {
+        name: {
+            thread: pct
+            for thread, ticks in sorted(threads1[name].items(), key=lambda kv: -kv[1])
+            if (pct := round(100.0 * (ticks - threads0[name].get(thread, 0)) / CLK_TCK / wall, 1))
+            >= 0.5
+        }
+        for name in started
+    }
     return {
         "controller": controller,
         "notes": notes,
         "window_s": round(wall, 2),
         "sim": sim,
         "cpu": cpu,
+        "cpu_threads": threads,
         "exit_codes": codes,
         "other_status": {k: v.get("_message", "") for k, v in others.items()},
     }
@@ -267,6 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         "stale_events": int(_f(sim, "stale_events")),
         "cpu_pct": rt["cpu"],
         "suite_cpu_pct": round(sum(rt["cpu"].values()), 1),
+        "cpu_threads_pct": rt["cpu_threads"],
         "lockstep_sim_s": args.lockstep_duration,
         "lockstep_wall_s": round(_f(ls["sim"], "loop_wall_s"), 3),
         "lockstep_rtf": round(_f(ls["sim"], "real_time_factor"), 3),

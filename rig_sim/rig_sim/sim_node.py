@@ -38,7 +38,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rig_tools.cdr import LayoutReader
-from rig_tools.raw_io import RawReader, ReaderWait
+from rig_tools.raw_io import RawIo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -190,19 +190,15 @@ class RigSimNode(Node):
         # Brake commands are taken by the loop thread itself at the start of each frame (and
         # waited for in lockstep) from a reader no executor spins: no executor wake-up and no
         # hand-over between threads per command (rig_tools.raw_io).
-        self._io_node = rclpy.create_node(
-            f"{self.get_name()}_io", context=self.context, start_parameter_services=False
-        )
+        self._io = RawIo(self)
         command_qos = QoSProfile(
             reliability=contract.COMMAND_QOS.reliability,
             durability=contract.COMMAND_QOS.durability,
             history=contract.COMMAND_QOS.history,
             depth=max(contract.COMMAND_QOS.depth, 256),
         )
-        self.command_reader = RawReader(
-            self._io_node, BrakeCommand, contract.BRAKE_COMMAND, command_qos
-        )
-        self._command_wait = ReaderWait(self._io_node, [self.command_reader])
+        self.command_reader = self._io.reader(BrakeCommand, contract.BRAKE_COMMAND, command_qos)
+        self._command_wait = self._io.wait_on([self.command_reader])
         self._command_fields = LayoutReader(
             BrakeCommand, ["state_sequence", "enable", "command_type", "torque"]
         )
@@ -232,9 +228,9 @@ class RigSimNode(Node):
         )
 
     def destroy_node(self) -> None:
-        io_node = getattr(self, "_io_node", None)
-        if io_node is not None:
-            io_node.destroy_node()
+        io = getattr(self, "_io", None)
+        if io is not None:
+            io.destroy()
         super().destroy_node()
 
     def activate(self) -> None:

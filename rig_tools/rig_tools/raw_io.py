@@ -24,13 +24,42 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 
+class RawIo:
+    """The polled readers of ``owner``, on a companion node that no executor spins.
+
+    The companion (``<owner>_io``) takes no command-line arguments, so a ``__node`` rename of
+    the process does not give it the owner's name; topic names are resolved through the owner
+    instead, so the owner's remappings and namespace apply to its readers.
+    """
+
+    def __init__(self, owner: Node) -> None:
+        self.owner = owner
+        self.node = Node(
+            f"{owner.get_name()}_io",
+            namespace=owner.get_namespace(),
+            context=owner.context,
+            use_global_arguments=False,
+            enable_rosout=False,
+            start_parameter_services=False,
+        )
+
+    def reader(self, msg_type: Any, topic: str, qos: QoSProfile) -> RawReader:
+        return RawReader(self.node, msg_type, self.owner.resolve_topic_name(topic), qos)
+
+    def wait_on(self, readers: Sequence[RawReader]) -> ReaderWait:
+        return ReaderWait(self.node, readers)
+
+    def destroy(self) -> None:
+        self.node.destroy_node()
+
+
 class RawReader:
-    """A subscription on ``io_node`` (a node that no executor spins) taken in batches.
+    """A raw subscription on ``io_node`` (a node that no executor spins) taken in batches.
 
     Args:
         io_node: the node that owns the subscription; it must not be added to an executor,
-            or the executor would take the samples first.
-        msg_type, topic, qos: as for ``Node.create_subscription``.
+            or the executor would take the samples first. ``RawIo.reader`` makes these.
+        msg_type, topic, qos: as for ``Node.create_subscription`` (topic fully resolved).
     """
 
     def __init__(self, io_node: Node, msg_type: Any, topic: str, qos: QoSProfile) -> None:

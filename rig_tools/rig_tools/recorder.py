@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -42,7 +41,7 @@ from rig_tools.params import (
     declare_str,
     declare_str_list,
 )
-from rig_tools.raw_io import RawReader
+from rig_tools.raw_io import RawIo, RawReader
 
 NODE_NAME = "recorder"
 #: Interface packages whose .msg files are registered in the bag's typestore.
@@ -154,9 +153,7 @@ class Recorder(Node):
         self._closed_lock = threading.Lock()
         self.thread = _WriterThread(self.writer, self.items)
         self._raw_subs: dict[str, RawReader] = {}
-        self._io_node = rclpy.create_node(
-            f"{self.get_name()}_io", context=self.context, start_parameter_services=False
-        )
+        self._io = RawIo(self)
         self.writer.open()
         try:
             for topic in self.topic_names:
@@ -198,7 +195,7 @@ class Recorder(Node):
             history=HistoryPolicy.KEEP_LAST,
             depth=max(base.depth, self.history_depth),
         )
-        self._raw_subs[topic] = RawReader(self._io_node, cls, topic, qos)
+        self._raw_subs[topic] = self._io.reader(cls, topic, qos)
 
     def poll(self) -> None:
         """Enqueue every sample received since the last poll, in receive order."""
@@ -274,7 +271,7 @@ class Recorder(Node):
         """Take the last samples, stop, let the writer drain the queue and close the bag."""
         self.poll()
         self._raw_subs.clear()
-        self._io_node.destroy_node()
+        self._io.destroy()
         self.items.put(None)
         self.thread.join()
         return self.thread.error

@@ -32,7 +32,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -60,7 +59,7 @@ from rig_tools.params import (
     declare_int,
     declare_str,
 )
-from rig_tools.raw_io import RawReader
+from rig_tools.raw_io import RawIo, RawReader
 
 NODE_NAME = "timing_monitor"
 SIM_FRAME = "sim_frame"
@@ -190,15 +189,12 @@ class TimingMonitor(Node):
         )
         # The 1 kHz streams are taken in batches from a node no executor spins (rig_tools.raw_io):
         # one wake-up per poll instead of one per sample.
-        self._io_node = rclpy.create_node(
-            f"{self.get_name()}_io", context=self.context, start_parameter_services=False
-        )
+        self._io = RawIo(self)
         self._inputs: list[tuple[RawReader, Any]] = [
-            (RawReader(self._io_node, StepTiming, contract.STEP_TIMING, qos), self._on_timing),
-            (RawReader(self._io_node, RigState, contract.RIG_STATE, qos), self._on_state),
-            (RawReader(self._io_node, JointState, contract.JOINT_STATES, qos), self._on_joints),
-            (RawReader(self._io_node, BrakeCommand, contract.BRAKE_COMMAND, qos),
-             self._on_command),
+            (self._io.reader(StepTiming, contract.STEP_TIMING, qos), self._on_timing),
+            (self._io.reader(RigState, contract.RIG_STATE, qos), self._on_state),
+            (self._io.reader(JointState, contract.JOINT_STATES, qos), self._on_joints),
+            (self._io.reader(BrakeCommand, contract.BRAKE_COMMAND, qos), self._on_command),
         ]
         self._timing_fields = LayoutReader(StepTiming, [
             "sequence", "frame_start_ns", "deadline_ns", "lateness_ns", "overrun", "total_ns",
@@ -209,7 +205,7 @@ class TimingMonitor(Node):
         self.create_timer(check_period, self._check)
 
     def destroy_node(self) -> None:
-        self._io_node.destroy_node()
+        self._io.destroy()
         super().destroy_node()
 
     @staticmethod
