@@ -18,6 +18,7 @@ message's own structure (reader), so a mismatch fails at start-up, never silentl
 from __future__ import annotations
 
 import re
+import struct
 from dataclasses import dataclass
 from typing import Any
 
@@ -65,6 +66,7 @@ class _Builder:
         self.fields: dict[str, Field] = {}
         self.lengths: list[int] = []  # offsets of every uint32 length / count
         self.padding: list[int] = []  # offsets of alignment bytes (their value is unspecified)
+        self.strings: list[tuple[int, int]] = []  # [start, end) of each string's bytes
 
     def _pad(self, size: int) -> None:
         n = _align(len(self.buf), size) - len(self.buf)
@@ -89,6 +91,7 @@ class _Builder:
     def _string(self, value: str) -> None:
         raw = value.encode("utf-8") + b"\x00"
         self._length(len(raw))
+        self.strings.append((len(self.buf), len(self.buf) + len(raw)))
         self.buf.extend(raw)
 
     def value(self, path: str, type_name: str, value: Any) -> None:
@@ -202,53 +205,88 @@ class LayoutReader:
 
     A layout depends only on the values of the length prefixes (string lengths, sequence
     counts); the reader keeps the layout of the last shape seen and recomputes it (by
-    deserializing once) when a sample's prefixes differ.
+    deserializing once) when a sample's prefixes differ. Scalars are unpacked by one
+    precompiled ``struct`` call, arrays come as numpy views on the sample.
     """
 
-    def __init__(self, msg_type: Any, paths: list[str]) -> None:
+    def __init__(self, msg_type: Any, paths: list[str], *, check_strings: bool = False) -> None:
         self.msg_type = msg_type
         self.paths = list(paths)
-        self._prefix_index: np.ndarray | None = None
-        self._prefix_values: np.ndarray | None = None
-        self._fields: list[Field] = []
+        #: also treat a change of any string's content as a new layout (for callers that
+        #: derive something from the strings, e.g. joint names -> indices)
+        self.check_strings = check_strings
+        #: the sample deserialized at the last relayout (its strings are those of every sample
+        #: read since, when check_strings is set)
+        self.message: Any = None
+        self.relayouts = 0
         self._size = -1
+        self._prefixes = struct.Struct("<")
+        self._prefix_values: tuple[int, ...] = ()
+        self._strings: list[tuple[int, int, bytes]] = []
+        self._scalars = struct.Struct("<")
+        self._scalar_slots: list[int] = []
+        self._arrays: list[tuple[int, Field]] = []
 
     def _relayout(self, data: bytes) -> None:
         from rclpy.serialization import deserialize_message
 
         msg = deserialize_message(data, self.msg_type)
-        _, fields, lengths = layout_of(msg)
+        builder = _Builder()
+        builder.message("", msg)
         if not _same_content(msg, data):
             raise CdrLayoutError(
                 f"{self.msg_type.__name__}: a received sample does not match its computed layout"
             )
-        missing = [p for p in self.paths if p not in fields]
+        missing = [p for p in self.paths if p not in builder.fields]
         if missing:
             raise CdrLayoutError(f"{self.msg_type.__name__} has no primitive fields {missing}")
-        self._fields = [fields[p] for p in self.paths]
-        self._prefix_index = np.array([o // 4 for o in lengths], dtype=np.intp)
-        self._prefix_values = np.frombuffer(data, "<u4", count=len(data) // 4)[
-            self._prefix_index
-        ].copy()
+        fields = [builder.fields[p] for p in self.paths]
+        scalars = sorted((f.offset, slot, f) for slot, f in enumerate(fields) if f.scalar)
+        self._scalars = struct.Struct(_struct_format([(off, f.dtype) for off, _, f in scalars]))
+        self._scalar_slots = [slot for _, slot, _ in scalars]
+        self._arrays = [(slot, f) for slot, f in enumerate(fields) if not f.scalar]
+        self._prefixes = struct.Struct(_struct_format([(o, "<u4") for o in builder.lengths]))
+        self._prefix_values = self._prefixes.unpack_from(data)
         self._size = len(data)
+        self._strings = (
+            [(a, b, bytes(data[a:b])) for a, b in builder.strings] if self.check_strings else []
+        )
+        self.message = msg
+        self.relayouts += 1
 
     def _same_layout(self, data: bytes) -> bool:
-        if len(data) != self._size or self._prefix_index is None or self._prefix_values is None:
+        if len(data) != self._size or self._prefixes.unpack_from(data) != self._prefix_values:
             return False
-        if not len(self._prefix_index):
-            return True
-        words = np.frombuffer(data, "<u4", count=len(data) // 4)
-        return bool(np.array_equal(words[self._prefix_index], self._prefix_values))
+        return all(data[a:b] == content for a, b, content in self._strings)
 
     def read(self, data: bytes) -> list[Any]:
-        """Values of the requested paths: Python scalars for scalars, numpy arrays otherwise."""
+        """Values of the requested paths: Python scalars for scalars (booleans as 0 / 1),
+        numpy arrays (read-only views on ``data``) for arrays and sequences."""
         if not self._same_layout(data):
             self._relayout(data)
-        out: list[Any] = []
-        for f in self._fields:
-            arr = np.frombuffer(data, dtype=f.dtype, count=f.count, offset=f.offset)
-            out.append(arr[0].item() if f.scalar else arr)
+        out: list[Any] = [None] * len(self.paths)
+        for slot, value in zip(self._scalar_slots, self._scalars.unpack_from(data), strict=True):
+            out[slot] = value
+        for slot, f in self._arrays:
+            out[slot] = np.frombuffer(data, dtype=f.dtype, count=f.count, offset=f.offset)
         return out
+
+
+_STRUCT_CODES = {
+    "u1": "B", "i1": "b", "<u2": "H", "<i2": "h", "<u4": "I", "<i4": "i",
+    "<u8": "Q", "<i8": "q", "<f4": "f", "<f8": "d",
+}
+
+
+def _struct_format(items: list[tuple[int, str]]) -> str:
+    """A little-endian struct format reading the scalars at (offset, dtype), sorted by offset."""
+    fmt, pos = ["<"], 0
+    for offset, dtype in sorted(items):
+        if offset > pos:
+            fmt.append(f"{offset - pos}x")
+        fmt.append(_STRUCT_CODES[dtype])
+        pos = offset + np.dtype(dtype).itemsize
+    return "".join(fmt)
 
 
 def stamp_ns(data: bytes) -> int:

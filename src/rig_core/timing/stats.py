@@ -86,10 +86,15 @@ class _Series:
         self._n += 1
         self._sum += v
         self._int_n += 1
-        self._max = max(self._max, v)
-        self._min = min(self._min, v)
-        self._int_max = max(self._int_max, v)
-        self._int_min = min(self._int_min, v)
+        # The run's extremes bound the interval's: test the interval first (1 kHz path).
+        if v > self._int_max:
+            self._int_max = v
+            if v > self._max:
+                self._max = v
+        if v < self._int_min:
+            self._int_min = v
+            if v < self._min:
+                self._min = v
 
     @property
     def count(self) -> int:
