@@ -13,6 +13,13 @@ Publishes:
                         every change of level.
 
 The control law is rig_core.control (ROS-free); this node parses, calls it and publishes.
+
+Threads: the **control thread** (the process's main thread) waits on the joint-state reader
+itself (rig_tools.raw_io: no executor wake-up per sample), reads the few fields it needs from
+the serialized sample, takes the RigStates received meanwhile, runs the law and publishes the
+command as a preallocated serialized image. An **executor thread** serves the low-rate rest:
+the watchdog and diagnostics timers, the parameter services, the friction and enable topics.
+One lock keeps the two from interleaving on the controller's state.
 """
 
 from __future__ import annotations
@@ -22,7 +29,6 @@ import sys
 import threading
 import time
 from collections import OrderedDict
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,6 +36,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rig_tools.cdr import LayoutReader, MessageImage
 from rig_tools.contract import (
     BRAKE_COMMAND,
     COMMAND_QOS,
@@ -43,7 +50,6 @@ from rig_tools.contract import (
     STREAM_QOS,
     WHEELSET_JOINTS,
     ns_to_stamp,
-    stamp_to_ns,
 )
 from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
@@ -52,6 +58,7 @@ from rig_tools.params import (
     declare_float,
     declare_str,
 )
+from rig_tools.raw_io import RawIo
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
@@ -67,6 +74,7 @@ from rig_core.control import (
 )
 from rig_core.plant import FrictionCondition as Condition
 from rig_msgs.msg import BrakeCommand, FrictionCondition, RigState
+from rig_tools import cdr
 from rig_tools import diagnostics as diag
 
 NODE_NAME = "brake_controller"
@@ -77,17 +85,22 @@ SAFE_OUTPUTS = ("release", "hold")
 # Levels as ints (diagnostic_msgs gives bytes constants; rig_tools.diagnostics.status takes ints).
 OK, WARN, ERROR = 0, 1, 2
 _STATE_CACHE = 256  # RigState stamps kept for pairing
-_MAX_PENDING = 16  # commands waiting for their RigState
 _STATES_GONE_NS = 500_000_000  # no RigState for 0.5 s: answer at once, state_sequence 0
 
 
-@dataclass
-class _Pending:
-    """A computed command waiting (briefly) for the RigState of its stamp."""
+class _CommandImage:
+    """A serialized BrakeCommand with the header frame id of the joint states it answers."""
 
-    msg: BrakeCommand
-    stamp_ns: int
-    made_ns: int
+    def __init__(self, frame_id: str) -> None:
+        msg = BrakeCommand()
+        msg.header.frame_id = frame_id
+        self.image = MessageImage(msg)
+        view = self.image.view
+        self.sec, self.nanosec = view("header.stamp.sec"), view("header.stamp.nanosec")
+        self.state_sequence = view("state_sequence")
+        self.enable, self.command_type = view("enable"), view("command_type")
+        self.torque, self.slip_reference = view("torque"), view("slip_reference")
+        self.compute_time_ns = view("compute_time_ns")
 
 
 class BrakeControllerNode(Node):
@@ -102,8 +115,17 @@ class BrakeControllerNode(Node):
         self._diag_pub = self.create_publisher(
             diag.DiagnosticArray, DIAGNOSTICS, COMMAND_QOS
         )
-        self.create_subscription(JointState, JOINT_STATES, self._on_joint_state, STREAM_QOS)
-        self.create_subscription(RigState, RIG_STATE, self._on_rig_state, STREAM_QOS)
+        self._io = RawIo(self)
+        self._joint_reader = self._io.reader(JointState, JOINT_STATES, STREAM_QOS)
+        self._state_reader = self._io.reader(RigState, RIG_STATE, STREAM_QOS)
+        self._joint_wait = self._io.wait_on([self._joint_reader])
+        self._state_wait = self._io.wait_on([self._state_reader])
+        self._joint_fields = LayoutReader(JointState, ["velocity"], check_strings=True)
+        self._state_fields = LayoutReader(RigState, ["sequence", "healthy"])
+        self._images: dict[str, _CommandImage] = {}
+        self._image: _CommandImage | None = None
+        self._joint_layouts = 0
+        self.lock = threading.Lock()  # control thread against executor callbacks
         self.create_subscription(
             FrictionCondition, FRICTION_CONDITION, self._on_friction, LATCHED_QOS
         )
@@ -111,7 +133,6 @@ class BrakeControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._states: OrderedDict[int, tuple[int, bool]] = OrderedDict()
-        self._pending: OrderedDict[int, _Pending] = OrderedDict()
         self._last_state_rx_ns: int | None = None  # monotonic receipt of the last RigState
         self._index: tuple[list[int], list[int]] | None = None
         self._index_names: tuple[str, ...] = ()
@@ -227,6 +248,10 @@ class BrakeControllerNode(Node):
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Run-time changes: the slip references and braking on/off; the rest is fixed."""
+        with self.lock:
+            return self._set_parameters_locked(params)
+
+    def _set_parameters_locked(self, params: list[Parameter]) -> SetParametersResult:
         refs = dict(zip(("slip_reference_wet", "slip_reference_dry", "slip_reference_custom"),
                         self._ref_values, strict=True))
         braking: bool | None = None
@@ -260,6 +285,10 @@ class BrakeControllerNode(Node):
 
     # --- inputs --------------------------------------------------------------------------
     def _on_friction(self, msg: FrictionCondition) -> None:
+        with self.lock:
+            self._on_friction_locked(msg)
+
+    def _on_friction_locked(self, msg: FrictionCondition) -> None:
         try:
             self._reference.apply(
                 wheel=int(msg.wheel), condition=int(msg.condition),
@@ -274,6 +303,10 @@ class BrakeControllerNode(Node):
         )
 
     def _on_enable(self, msg: Bool) -> None:
+        with self.lock:
+            self._on_enable_locked(msg)
+
+    def _on_enable_locked(self, msg: Bool) -> None:
         self._set_braking(bool(msg.data), source=ENABLE_TOPIC)
 
     def _set_braking(self, on: bool, *, source: str) -> None:
@@ -283,56 +316,80 @@ class BrakeControllerNode(Node):
         if on:
             self._trigger.rearm()
 
-    def _on_rig_state(self, msg: RigState) -> None:
-        stamp_ns = stamp_to_ns(msg.header.stamp)
-        self._states[stamp_ns] = (int(msg.sequence), bool(msg.healthy))
-        if len(self._states) > _STATE_CACHE:
-            self._states.popitem(last=False)
-        self._plant_healthy = bool(msg.healthy)
-        self._last_state_rx_ns = time.monotonic_ns()
-        pending = self._pending.pop(stamp_ns, None)
-        if pending is not None:
-            pending.msg.state_sequence = int(msg.sequence)
-            self._publish(pending.msg)
+    # --- the control thread ----------------------------------------------------------------
+    def control_loop(self, stop: threading.Event) -> None:
+        """Answer every joint state until ``stop`` is set (the control thread's whole life)."""
+        while not stop.is_set():
+            if not self._joint_wait.wait(0.1):
+                continue
+            for data, _received in self._joint_reader.take():
+                with self.lock:
+                    self._take_states()
+                    stamp_ns = self._on_joint_state(data)
+                self._pair_and_publish(stamp_ns)
+
+    def _take_states(self) -> None:
+        """File the RigStates received since the last call (sequence and health by stamp)."""
+        for data, _received in self._state_reader.take():
+            sequence, healthy = self._state_fields.read(data)
+            self._states[cdr.stamp_ns(data)] = (sequence, bool(healthy))
+            if len(self._states) > _STATE_CACHE:
+                self._states.popitem(last=False)
+            self._plant_healthy = bool(healthy)
+            self._last_state_rx_ns = time.monotonic_ns()
 
     def _joint_index(self, names: list[str]) -> tuple[list[int], list[int]] | None:
-        key = tuple(names)
-        if key != self._index_names:
-            self._index_names = key
-            try:
-                self._index = (
-                    [names.index(j) for j in WHEELSET_JOINTS],
-                    [names.index(j) for j in ROLLER_JOINTS],
-                )
-            except ValueError:
-                self._index = None
-        return self._index
+        try:
+            return (
+                [names.index(j) for j in WHEELSET_JOINTS],
+                [names.index(j) for j in ROLLER_JOINTS],
+            )
+        except ValueError:
+            return None
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, data: bytes) -> int:
+        """Compute the answer to one serialized joint state into the command image; returns
+        the stamp [ns] it answers."""
         t0 = time.perf_counter_ns()
-        self._flush_pending(older_than=self._pairing_timeout)
-        stamp_ns = stamp_to_ns(msg.header.stamp)
+        stamp_ns = cdr.stamp_ns(data)
         self._last_input_ns = time.monotonic_ns()
-        index = self._joint_index(list(msg.name))
-        vel = msg.velocity
+        fields = self._joint_fields
+        (vel,) = fields.read(data)
+        if fields.relayouts != self._joint_layouts:  # new names or frame id: index them once
+            self._joint_layouts = fields.relayouts
+            msg = fields.message
+            self._index = self._joint_index(list(msg.name))
+            self._index_names = tuple(msg.name)
+            frame_id = str(msg.header.frame_id)
+            if frame_id not in self._images:
+                self._images[frame_id] = _CommandImage(frame_id)
+            self._image = self._images[frame_id]
+        image = self._image
+        assert image is not None
+        index = self._index
         problem = ""
         if index is None:
-            problem = f"joint state lacks joints {list(JOINT_NAMES)} (has {list(msg.name)})"
-        elif len(vel) != len(msg.name):
-            problem = f"joint state has {len(vel)} velocities for {len(msg.name)} joints"
+            problem = (
+                f"joint state lacks joints {list(JOINT_NAMES)} (has {list(self._index_names)})"
+            )
+        elif len(vel) != len(self._index_names):
+            problem = (
+                f"joint state has {len(vel)} velocities for {len(self._index_names)} joints"
+            )
         else:
-            ws = np.array([vel[i] for i in index[0]])
-            rs = np.array([vel[i] for i in index[1]])
+            ws = vel[index[0]]
+            rs = vel[index[1]]
             if not (np.all(np.isfinite(ws)) and np.all(np.isfinite(rs))):
                 problem = "joint state velocities not finite (NaN or infinite)"
-        cmd = BrakeCommand()
-        cmd.header.stamp = msg.header.stamp
-        cmd.header.frame_id = msg.header.frame_id
+        image.sec[0], image.nanosec[0] = divmod(stamp_ns, 1_000_000_000)
         if problem or not self._plant_healthy:
             self._counts["invalid_inputs"] += 1
             self._set_input_state("invalid" if problem else "plant_fault",
                                   problem or f"{RIG_STATE} reports the plant unhealthy")
-            self._fill_safe(cmd)
+            enable, command_type, safe_torque = self._safe_values()
+            image.enable[0], image.command_type[0] = enable, command_type
+            image.torque[:] = safe_torque
+            image.slip_reference[:] = math.nan
             self._last_stamp_ns = None
         else:
             dt = self._period
@@ -347,76 +404,84 @@ class BrakeControllerNode(Node):
             torque = self._controller.step(
                 dt=dt, wheelset_speed=ws, roller_speed=rs, slip_reference=refs, braking=braking
             )
-            cmd.enable = braking
+            image.enable[0] = braking
             if braking:
-                cmd.command_type = BrakeCommand.TYPE_TORQUE
-                cmd.torque = [float(torque[0]), float(torque[1])]
-                cmd.slip_reference = [float(refs[0]), float(refs[1])]
+                image.command_type[0] = BrakeCommand.TYPE_TORQUE
+                image.torque[:] = torque
+                image.slip_reference[:] = refs
             else:
                 # The rig releases at once on RELEASE; the law restarts from zero to match.
                 self._controller.reset()
-                cmd.command_type = BrakeCommand.TYPE_RELEASE
-                cmd.torque = [0.0, 0.0]
-                cmd.slip_reference = [math.nan, math.nan]
+                image.command_type[0] = BrakeCommand.TYPE_RELEASE
+                image.torque[:] = 0.0
+                image.slip_reference[:] = math.nan
             self._last_ref = refs
             if self._input_state != "ok":
                 self._set_input_state("ok", "valid input")
-        state = self._states.get(stamp_ns)
-        if state is not None:
-            cmd.state_sequence = state[0]
         elapsed = time.perf_counter_ns() - t0
-        cmd.compute_time_ns = min(elapsed, 2**32 - 1)
+        image.compute_time_ns[0] = min(elapsed, 2**32 - 1)
         self._compute_ns_last = elapsed
         self._compute_ns_max = max(self._compute_ns_max, elapsed)
-        now = time.monotonic_ns()
-        states_flowing = (
-            self._last_state_rx_ns is not None and now - self._last_state_rx_ns < _STATES_GONE_NS
-        )
-        if state is not None or self._pairing_timeout == 0.0 or not states_flowing:
-            self._publish(cmd)
-        else:
-            # Wait (at most state_pairing_timeout) for the RigState of this stamp.
-            self._pending[stamp_ns] = _Pending(cmd, stamp_ns, now)
-            while len(self._pending) > _MAX_PENDING:
-                self._publish_unpaired(self._pending.popitem(last=False)[1])
+        return stamp_ns
 
-    def _fill_safe(self, cmd: BrakeCommand) -> None:
-        """The configured safe output: release (zero torque, law reset) or hold."""
+    def _pair_and_publish(self, stamp_ns: int) -> None:
+        """Publish the command image with the sequence of the RigState of ``stamp_ns``; waits
+        for that state at most state_pairing_timeout (outside the lock), then sends 0."""
+        state = self._states.get(stamp_ns)
+        flowing = (
+            self._last_state_rx_ns is not None
+            and time.monotonic_ns() - self._last_state_rx_ns < _STATES_GONE_NS
+        )
+        waited = False
+        if state is None and self._pairing_timeout > 0.0 and flowing:
+            waited = True
+            deadline = time.monotonic() + self._pairing_timeout
+            while state is None:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0:
+                    break
+                self._state_wait.wait(remaining)
+                with self.lock:
+                    self._take_states()
+                state = self._states.get(stamp_ns)
+        image = self._image
+        assert image is not None
+        with self.lock:
+            image.state_sequence[0] = 0 if state is None else state[0]
+            if state is None and waited:
+                self._counts["unpaired"] += 1
+            self._pub.publish(image.image.payload())
+            self._counts["commands"] += 1
+
+    def _safe_values(self) -> tuple[bool, int, tuple[float, float]]:
+        """The configured safe output (enable, command type, torques): release (zero torque,
+        law reset) or hold (the last torque)."""
         if self._safe_output == "release":
             self._controller.reset()
-            cmd.enable = False
-            cmd.command_type = BrakeCommand.TYPE_RELEASE
-            cmd.torque = [0.0, 0.0]
-        else:
-            torque = self._controller.torque
-            cmd.enable = True
-            cmd.command_type = BrakeCommand.TYPE_HOLD
-            cmd.torque = [float(torque[0]), float(torque[1])]
+            return False, BrakeCommand.TYPE_RELEASE, (0.0, 0.0)
+        torque = self._controller.torque
+        return True, BrakeCommand.TYPE_HOLD, (float(torque[0]), float(torque[1]))
+
+    def _fill_safe(self, cmd: BrakeCommand) -> None:
+        cmd.enable, cmd.command_type, torque = self._safe_values()
+        cmd.torque = list(torque)
         cmd.slip_reference = [math.nan, math.nan]
 
     def _publish(self, cmd: BrakeCommand) -> None:
         self._pub.publish(cmd)
         self._counts["commands"] += 1
 
-    def _publish_unpaired(self, pending: _Pending) -> None:
-        self._counts["unpaired"] += 1
-        self._publish(pending.msg)
-
-    def _flush_pending(self, *, older_than: float) -> None:
-        """Publish (with state_sequence 0) the commands that waited longer than ``older_than``."""
-        if not self._pending:
-            return
-        limit = time.monotonic_ns() - older_than * 1e9
-        while self._pending:
-            first = next(iter(self._pending.values()))
-            if first.made_ns > limit:
-                break
-            self._publish_unpaired(self._pending.popitem(last=False)[1])
+    def destroy_node(self) -> None:
+        self._io.destroy()
+        super().destroy_node()
 
     # --- watchdog and diagnostics --------------------------------------------------------
     def _on_watchdog(self) -> None:
+        with self.lock:
+            self._watchdog_tick()
+
+    def _watchdog_tick(self) -> None:
         now = time.monotonic_ns()
-        self._flush_pending(older_than=self._pairing_timeout)
         # A late tick means this process was starved: joint states may be queued unread, so
         # no stale verdict on this tick (it would be a false alarm that resets the law).
         late_ns = (self._watchdog_period + self._input_timeout / 2) * 1e9
@@ -484,9 +549,16 @@ def _control(node: BrakeControllerNode, stop: threading.Event) -> int:
     from rclpy.experimental import EventsExecutor
 
     executor = EventsExecutor()
+    io_thread = threading.Thread(
+        target=spin_until_stopped, args=(node,), kwargs={"stop": stop, "executor": executor},
+        name="executor", daemon=True,
+    )
+    io_thread.start()
     try:
-        spin_until_stopped(node, stop=stop, executor=executor)
+        node.control_loop(stop)
     finally:
+        stop.set()
+        io_thread.join(2.0)
         executor.shutdown()
     return 0
 

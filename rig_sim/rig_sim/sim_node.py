@@ -610,8 +610,9 @@ class RigSimNode(Node):
                 friction=friction,
                 friction_set=set_name,
             )
-            self.pub_joint.publish(msgs.joint_payload())
+            # The state first: a controller woken by the joint state finds its pair waiting.
             self.pub_state.publish(msgs.state_payload())
+            self.pub_joint.publish(msgs.joint_payload())
             published = time.monotonic_ns()
             i = seq % _PUBLISH_RING
             self._publish_ns[i] = published
