@@ -19,6 +19,8 @@ Figures (one JSON object on the last line of stdout):
                           applied from frame k + 2, so sim and controller overlap).
 
 Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--warmup 3]
+                                [--realtime-priority 0..99]  (SCHED_FIFO for the sim loop and
+                                the control thread; 0 = normal scheduling)
 Runs in its own ROS domain with localhost-only discovery.
 """
 
@@ -120,9 +122,12 @@ class DiagnosticsProbe:
         rclpy.try_shutdown(context=self.context)
 
 
-def start_controller(procs: Any, *, mode: str) -> tuple[Any, str]:
+def start_controller(procs: Any, *, mode: str, priority: int) -> tuple[Any, str]:
     if installed("rig_brake", "brake_controller"):
-        return procs.start_node("rig_brake", "brake_controller"), "rig_brake brake_controller"
+        proc = procs.start_node(
+            "rig_brake", "brake_controller", parameters={"realtime_priority": priority}
+        )
+        return proc, "rig_brake brake_controller"
     proc = procs.start(
         [sys.executable, str(COMMAND_SOURCE), "--torque", "5", "5", "--slip-gain", "100"],
         name="sim_command_source",
@@ -148,7 +153,9 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
             started["timing_monitor"] = procs.start_node("rig_tools", "timing_monitor")
         else:
             notes.append("timing_monitor not installed")
-        started["brake_controller"], controller = start_controller(procs, mode="realtime")
+        started["brake_controller"], controller = start_controller(
+            procs, mode="realtime", priority=args.realtime_priority
+        )
         started["rig_sim"] = procs.start_node(
             "rig_sim",
             "rig_sim_node",
@@ -156,6 +163,7 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
                 "mode": "realtime",
                 "scenario": args.scenario,
                 "statistics_warmup": float(args.warmup),
+                "realtime_priority": args.realtime_priority,
             },
         )
         ok = probe.spin_until(
@@ -214,7 +222,8 @@ def lockstep_phase(
     probe = DiagnosticsProbe(int(env["ROS_DOMAIN_ID"]))
     procs = ProcessSet(run_dir / f"lockstep_lag{lag}", env)
     try:
-        _, controller = start_controller(procs, mode="lockstep")
+        # no real-time priority in lockstep: the loops wait for each other's messages
+        _, controller = start_controller(procs, mode="lockstep", priority=0)
         sim_proc = procs.start_node(
             "rig_sim",
             "rig_sim_node",
@@ -254,6 +263,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warmup", type=float, default=3.0, help="start-up not counted [s]")
     parser.add_argument("--lockstep-duration", type=float, default=10.0, help="simulated [s]")
     parser.add_argument("--scenario", default="braking")
+    parser.add_argument(
+        "--realtime-priority", type=int, default=0,
+        help="SCHED_FIFO priority of the sim loop and the control thread (0: normal)",
+    )
     args = parser.parse_args(argv)
 
     from rig_testing.domain import lease_domain_id
@@ -280,6 +293,8 @@ def main(argv: list[str] | None = None) -> int:
         "benchmark": "bench_sil",
         "scenario": args.scenario,
         "mode": "realtime",
+        "realtime_priority": args.realtime_priority,
+        "scheduling": {"rig_sim": sim.get("scheduling", "n/a")},
         "frame_rate_hz": 1000,
         "window_s": rt["window_s"],
         "controller": rt["controller"],

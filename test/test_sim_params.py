@@ -18,6 +18,7 @@ pytestmark = pytest.mark.system
         ("contact_rate_divider:=0", ["contact_rate_divider=0", "[1, 10000]"]),
         ("scenario:=no_such_scenario", ["scenario='no_such_scenario'", "braking"]),
         ("max_brake_torque:=0.0", ["max_brake_torque=0.0", "(0, 10000]"]),
+        ("realtime_priority:=100", ["realtime_priority=100", "[0, 99]"]),
     ],
 )
 def test_bad_parameter_stops_the_node_before_it_publishes(

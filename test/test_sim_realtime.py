@@ -63,6 +63,7 @@ def test_realtime_streams_physics_bad_commands_and_watchdog(processes: Any, ros:
             "-p", "max_brake_torque:=50.0",
             "-p", "diagnostics_rate:=10.0",
             "-p", "stream_depth:=1000",  # the Python probe of this test may lag in bursts
+            "-p", "realtime_priority:=10",  # granted or refused, the node says which and runs
         ],
     )
     source = _start_source(processes, "source_1")
@@ -74,6 +75,10 @@ def test_realtime_streams_physics_bad_commands_and_watchdog(processes: Any, ros:
     n0 = len(probe.state)
     ros.spin_until(lambda: len(probe.state) - n0 >= 1500, 15.0)
 
+    scheduling = _values(probe)["scheduling"]
+    assert scheduling == "SCHED_FIFO 10" or scheduling.startswith(
+        "normal (SCHED_FIFO 10 refused"
+    ), scheduling
     states = probe.state.messages
     seqs = np.array([s.sequence for s in states])
     assert seqs[0] >= 1

@@ -28,3 +28,4 @@ brake_controller:
     control_period: 0.001         # [s]
     state_pairing_timeout: 0.005  # [s]
     diagnostics_period: 1.0       # [s]
+    realtime_priority: 0          # SCHED_FIFO priority of the control thread (0: normal)

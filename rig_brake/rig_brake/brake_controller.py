@@ -24,6 +24,7 @@ One lock keeps the two from interleaving on the controller's state.
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import threading
@@ -56,9 +57,11 @@ from rig_tools.params import (
     ConfigError,
     declare_bool,
     declare_float,
+    declare_int,
     declare_str,
 )
 from rig_tools.raw_io import RawIo
+from rig_tools.realtime import request_fifo
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
@@ -230,6 +233,12 @@ class BrakeControllerNode(Node):
         self._pairing_timeout = f(self, "state_pairing_timeout", 0.005,
                                   "how long a command waits for its RigState [s]",
                                   low=0.0, high=1.0)
+        self._realtime_priority = declare_int(
+            self, "realtime_priority", 0,
+            "SCHED_FIFO priority of the control thread (0: normal scheduling; needs "
+            "CAP_SYS_NICE or an rtprio limit, else a warning)", low=0, high=99,
+        )
+        self._scheduling = "normal"
         self._diag_period = f(self, "diagnostics_period", 1.0,
                               "period of the diagnostics status [s]", low=0.01, high=60.0)
         self._watchdog_period = min(0.02, self._input_timeout / 2.0)
@@ -319,6 +328,10 @@ class BrakeControllerNode(Node):
     # --- the control thread ----------------------------------------------------------------
     def control_loop(self, stop: threading.Event) -> None:
         """Answer every joint state until ``stop`` is set (the control thread's whole life)."""
+        gc.freeze()  # the start-up heap stays: a full collection need not walk it
+        if self._realtime_priority:
+            self._scheduling = request_fifo(self._realtime_priority)
+            self.get_logger().info(f"control thread scheduling: {self._scheduling}")
         while not stop.is_set():
             if not self._joint_wait.wait(0.1):
                 continue
@@ -539,6 +552,7 @@ class BrakeControllerNode(Node):
             "slip_reference_rear": float(self._last_ref[1]),
             "compute_time_last_ns": self._compute_ns_last,
             "compute_time_max_ns": self._compute_ns_max,
+            "scheduling": self._scheduling,
             **self._counts,
         }
         status: DiagnosticStatus = diag.status(STATUS_NAME, self._level, message, values)
@@ -548,6 +562,8 @@ class BrakeControllerNode(Node):
 def _control(node: BrakeControllerNode, stop: threading.Event) -> int:
     from rclpy.experimental import EventsExecutor
 
+    # The control thread must get the GIL back quickly from the executor thread (default 5 ms).
+    sys.setswitchinterval(5e-4)
     executor = EventsExecutor()
     io_thread = threading.Thread(
         target=spin_until_stopped, args=(node,), kwargs={"stop": stop, "executor": executor},

@@ -57,3 +57,11 @@ def test_bad_override_raises_before_any_publisher(context: Context) -> None:
             context=context,
             parameter_overrides=[rclpy.parameter.Parameter("lag_time_constant", value=-1.0)],
         )
+
+
+def test_realtime_priority_range(context: Context) -> None:
+    with pytest.raises(ConfigError, match=r"parameter realtime_priority = 100 is out of range"):
+        BrakeControllerNode(
+            context=context,
+            parameter_overrides=[rclpy.parameter.Parameter("realtime_priority", value=100)],
+        )

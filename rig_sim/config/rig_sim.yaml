@@ -22,4 +22,5 @@ rig_sim:
     exit_when_done: false        # exit with code 0 when the duration is reached
     diagnostics_rate: 1.0        # [Hz]
     max_backlog_frames: 100      # realtime: catch-up bound before re-anchoring the schedule
+    realtime_priority: 0         # SCHED_FIFO priority of the loop thread (0: normal)
     statistics_warmup: 0.0       # [s] simulated; late frames and loop latency counted after it

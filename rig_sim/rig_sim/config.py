@@ -60,6 +60,7 @@ class SimConfig:
     exit_when_done: bool
     diagnostics_rate: float
     max_backlog_frames: int
+    realtime_priority: int
     statistics_warmup: float
 
 
@@ -161,6 +162,14 @@ _SPECS: tuple[_Spec, ...] = (
         100000,
     ),
     _Spec(
+        "realtime_priority",
+        0,
+        "SCHED_FIFO priority of the loop thread in realtime mode (0: normal scheduling; "
+        "needs CAP_SYS_NICE or an rtprio limit, else a warning)",
+        0,
+        99,
+    ),
+    _Spec(
         "statistics_warmup",
         0.0,
         "simulated time [s] before late frames and loop latency are counted (start-up)",
@@ -260,6 +269,7 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
         exit_when_done=bool(values["exit_when_done"]),
         diagnostics_rate=float(values["diagnostics_rate"]),
         max_backlog_frames=int(values["max_backlog_frames"]),
+        realtime_priority=int(values["realtime_priority"]),
         statistics_warmup=float(values["statistics_warmup"]),
     )
 

@@ -22,6 +22,7 @@ Topics, QoS and semantics: docs/interfaces.md and docs/rig_sim.md.
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -39,6 +40,7 @@ from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rig_tools.cdr import LayoutReader
 from rig_tools.raw_io import RawIo
+from rig_tools.realtime import request_fifo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -162,6 +164,7 @@ class RigSimNode(Node):
         self.loop_wall_s = 0.0
         self.run_wall_s = 0.0
         self.max_lateness_ns = 0
+        self.scheduling = "normal"  # the loop thread's policy (realtime_priority)
         self._last_level: int | None = None
         self._publish_ns = np.zeros(_PUBLISH_RING, dtype=np.int64)
         self._publish_seq = np.zeros(_PUBLISH_RING, dtype=np.int64)
@@ -401,6 +404,7 @@ class RigSimNode(Node):
                 "stale_events": self.arbiter.stale_events,
                 "recoveries": self.arbiter.recoveries,
                 "commands_dropped": self.mailbox.dropped,
+                "scheduling": self.scheduling,
                 "lockstep_timeouts": self.lockstep_timeouts,
                 "late_frames": self.late_frames,
                 "statistics_frames": self.stat_frames,
@@ -533,6 +537,18 @@ class RigSimNode(Node):
         self.sim_time = t_prev
         base_seq = int(out.sequence)  # 0 after reset
         steps = self.steps_per_frame
+        # Everything built so far (modules, the model, compiled kernels) lives for the whole
+        # run: move it out of the collector's reach, so a full collection in the loop does not
+        # walk the start-up heap (tens of ms with numba and numpy loaded).
+        gc.freeze()
+        # Real-time scheduling only where the loop keeps a wall-clock schedule: fast mode never
+        # sleeps, and in lockstep a FIFO loop would only preempt the middleware threads that
+        # bring the controller's answer.
+        if cfg.realtime_priority and realtime:
+            self.scheduling = request_fifo(cfg.realtime_priority)
+            log = self.get_logger().info if "FIFO" in self.scheduling.split("(")[0] else (
+                self.get_logger().warning)
+            log(f"loop thread scheduling: {self.scheduling}")
         self._wait_for_listeners()
         if lockstep:
             self._wait_for_controller()

@@ -89,12 +89,10 @@ class _Series:
         # The run's extremes bound the interval's: test the interval first (1 kHz path).
         if v > self._int_max:
             self._int_max = v
-            if v > self._max:
-                self._max = v
+            self._max = max(self._max, v)
         if v < self._int_min:
             self._int_min = v
-            if v < self._min:
-                self._min = v
+            self._min = min(self._min, v)
 
     @property
     def count(self) -> int:

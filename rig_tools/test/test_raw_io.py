@@ -1,0 +1,107 @@
+"""Polled raw readers over real DDS in one process, and the opt-in real-time scheduling."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rig_tools.raw_io import RawIo
+from rig_tools.realtime import request_fifo
+
+from rig_msgs.msg import RigState
+from rig_tools import contract
+
+
+@pytest.fixture
+def context(domain_id: int) -> Iterator[Context]:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id, args=["--ros-args", "-r", "/in:=/remapped"])
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _until(predicate: Any, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def test_reader_takes_batches_in_order_with_receive_stamps_and_follows_remaps(
+    context: Context,
+) -> None:
+    owner = Node("raw_owner", context=context)
+    io = RawIo(owner)
+    talker = Node("raw_talker", context=context, use_global_arguments=False)
+    try:
+        reader = io.reader(RigState, "/in", contract.STREAM_QOS)
+        assert reader.topic == "/remapped"  # the owner's remapping applies to its reader
+        assert io.node.get_name() == "raw_owner_io"
+        pub = talker.create_publisher(RigState, "/remapped", contract.STREAM_QOS)
+        assert _until(lambda: pub.get_subscription_count() == 1, 10.0)
+        wait = io.wait_on([reader])
+        assert not wait.wait(0.05), "nothing published yet"
+        before = time.time_ns()
+        for seq in range(1, 6):
+            pub.publish(RigState(sequence=seq))
+        assert wait.wait(5.0)
+        taken: list[tuple[bytes, int]] = []
+        assert _until(lambda: taken.extend(reader.take()) or len(taken) == 5, 5.0)
+        assert [deserialize_message(d, RigState).sequence for d, _ in taken] == [1, 2, 3, 4, 5]
+        stamps = [t for _, t in taken]
+        assert stamps == sorted(stamps) and before <= stamps[0] <= time.time_ns()
+        assert list(reader.take()) == []
+        pub.publish(RigState(sequence=6))
+        pub.publish(RigState(sequence=7))
+        assert _until(lambda: wait.wait(0.0), 5.0)
+        time.sleep(0.1)
+        latest = reader.take_latest()
+        assert latest is not None and deserialize_message(latest[0], RigState).sequence == 7
+
+        # wake() releases a wait from another thread
+        released = threading.Event()
+        waiter = threading.Thread(target=lambda: (wait.wait(10.0), released.set()))
+        waiter.start()
+        time.sleep(0.1)
+        wait.wake()
+        assert released.wait(2.0), "wake() did not release the waiting thread"
+        waiter.join()
+    finally:
+        io.destroy()
+        talker.destroy_node()
+        owner.destroy_node()
+
+
+def test_request_fifo_range_and_effect() -> None:
+    assert request_fifo(0) == "normal"
+    with pytest.raises(ValueError, match=r"= 100 is out of range: 0 \(off\) \.\. 99"):
+        request_fifo(100)
+    with pytest.raises(ValueError, match="realtime_priority = -1"):
+        request_fifo(-1)
+    result: dict[str, Any] = {}
+
+    def worker() -> None:  # its own thread: the test process keeps its normal policy
+        result["text"] = request_fifo(10)
+        result["policy"] = os.sched_getscheduler(0)
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join()
+    if result["text"] == "SCHED_FIFO 10":
+        assert result["policy"] == os.SCHED_FIFO
+    else:  # no CAP_SYS_NICE here: said so, policy unchanged
+        assert result["text"].startswith("normal (SCHED_FIFO 10 refused")
+        assert result["policy"] == os.SCHED_OTHER
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER
