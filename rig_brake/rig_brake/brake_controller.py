@@ -61,7 +61,7 @@ from rig_tools.params import (
     declare_str,
 )
 from rig_tools.raw_io import RawIo
-from rig_tools.realtime import request_fifo
+from rig_tools.realtime import raise_other_threads, request_fifo
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
@@ -331,6 +331,11 @@ class BrakeControllerNode(Node):
         gc.freeze()  # the start-up heap stays: a full collection need not walk it
         if self._realtime_priority:
             self._scheduling = request_fifo(self._realtime_priority)
+            if self._scheduling.startswith("SCHED_FIFO") and self._realtime_priority > 1:
+                # the executor and the middleware threads just below: a lock or the GIL they
+                # hold is released as soon as possible
+                n = raise_other_threads(self._realtime_priority - 1)
+                self._scheduling += f" (+{n} I/O threads at {self._realtime_priority - 1})"
             self.get_logger().info(f"control thread scheduling: {self._scheduling}")
         while not stop.is_set():
             if not self._joint_wait.wait(0.1):

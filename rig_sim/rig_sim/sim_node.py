@@ -40,7 +40,7 @@ from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rig_tools.cdr import LayoutReader
 from rig_tools.raw_io import RawIo
-from rig_tools.realtime import request_fifo
+from rig_tools.realtime import raise_other_threads, request_fifo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -546,6 +546,9 @@ class RigSimNode(Node):
         # bring the controller's answer.
         if cfg.realtime_priority and realtime:
             self.scheduling = request_fifo(cfg.realtime_priority)
+            if self.scheduling.startswith("SCHED_FIFO") and cfg.realtime_priority > 1:
+                n = raise_other_threads(cfg.realtime_priority - 1)
+                self.scheduling += f" (+{n} I/O threads at {cfg.realtime_priority - 1})"
             log = self.get_logger().info if "FIFO" in self.scheduling.split("(")[0] else (
                 self.get_logger().warning)
             log(f"loop thread scheduling: {self.scheduling}")

@@ -33,3 +33,29 @@ def request_fifo(priority: int) -> str:
             "an rtprio limit, see docs/rig_sim.md)"
         )
     return f"SCHED_FIFO {priority}"
+
+
+def raise_other_threads(priority: int) -> int:
+    """SCHED_FIFO at ``priority`` for every other thread this process has now (the executor
+    and the middleware's receive and event threads); returns how many were raised.
+
+    A FIFO loop that needs the GIL or a middleware lock held by a normal thread waits as long
+    as that thread is kept off the CPU by the rest of the suite; below the loop's own priority
+    they run as soon as they are runnable. Threads started later keep the normal policy.
+    """
+    if not 1 <= priority <= 99 or not hasattr(os, "sched_setscheduler"):
+        return 0
+    import threading
+
+    me = threading.get_native_id()
+    raised = 0
+    for task in os.listdir("/proc/self/task"):
+        tid = int(task)
+        if tid == me:
+            continue
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        except OSError:  # refused, or the thread ended meanwhile
+            continue
+        raised += 1
+    return raised

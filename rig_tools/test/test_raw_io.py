@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
@@ -14,7 +15,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rig_tools.raw_io import RawIo
-from rig_tools.realtime import request_fifo
+from rig_tools.realtime import raise_other_threads, request_fifo
 
 from rig_msgs.msg import RigState
 from rig_tools import contract
@@ -105,3 +106,32 @@ def test_request_fifo_range_and_effect() -> None:
         assert result["text"].startswith("normal (SCHED_FIFO 10 refused")
         assert result["policy"] == os.SCHED_OTHER
     assert os.sched_getscheduler(0) == os.SCHED_OTHER
+
+
+def test_raise_other_threads_leaves_the_caller_alone() -> None:
+    assert raise_other_threads(0) == 0  # 0: off
+    result: dict[str, Any] = {}
+    parked = threading.Event()
+    sleeper = threading.Thread(target=parked.wait, args=(10.0,))
+    sleeper.start()
+
+    def worker() -> None:
+        result["n"] = raise_other_threads(5)
+        result["own"] = os.sched_getscheduler(0)
+        result["sleeper"] = os.sched_getscheduler(sleeper.native_id or 0)
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join()
+    try:
+        assert result["own"] == os.SCHED_OTHER  # the caller keeps its own policy
+        if result["n"]:  # granted here: every other thread raised, the sleeper among them
+            assert result["sleeper"] == os.SCHED_FIFO
+        else:
+            assert result["sleeper"] == os.SCHED_OTHER
+    finally:
+        parked.set()
+        sleeper.join()
+        for task in os.listdir("/proc/self/task"):  # back to normal for the rest of the run
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(int(task), os.SCHED_OTHER, os.sched_param(0))
