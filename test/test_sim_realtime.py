@@ -8,6 +8,7 @@ safe state after the command source is killed, and the recovery when it comes ba
 from __future__ import annotations
 
 import math
+import re
 import signal
 import sys
 from pathlib import Path
@@ -76,8 +77,8 @@ def test_realtime_streams_physics_bad_commands_and_watchdog(processes: Any, ros:
     ros.spin_until(lambda: len(probe.state) - n0 >= 1500, 15.0)
 
     scheduling = _values(probe)["scheduling"]
-    assert scheduling == "SCHED_FIFO 10" or scheduling.startswith(
-        "normal (SCHED_FIFO 10 refused"
+    assert re.fullmatch(r"SCHED_FIFO 10 \(\+\d+ I/O threads at 9\)", scheduling) or (
+        scheduling.startswith("normal (SCHED_FIFO 10 refused")
     ), scheduling
     states = probe.state.messages
     seqs = np.array([s.sequence for s in states])

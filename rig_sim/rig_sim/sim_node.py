@@ -145,6 +145,7 @@ class RigSimNode(Node):
         n_bodies = len(self.model.body_names)
         self._op_force = np.zeros((n_bodies, 3))
         self._op_force_end = np.full(n_bodies, -math.inf)
+        self._op_force_last_end = -math.inf  # the latest end: a scalar test per frame
         self._friction_override = np.full(N_ROLLERS, -1, dtype=np.int64)
         self._has_override = False
         self._set_name_cache: dict[tuple[int, ...], str] = {}
@@ -472,6 +473,7 @@ class RigSimNode(Node):
             else:
                 self._op_force[body] = vec
                 self._op_force_end[body] = now + duration
+        self._op_force_last_end = float(self._op_force_end.max())
 
     def _friction_set_name(self) -> str:
         names = []
@@ -606,8 +608,8 @@ class RigSimNode(Node):
             if set_name is None:
                 self._friction_now[:] = friction
                 set_name = set_names[key] = self._friction_set_name()
-            active = self._op_force_end > t_prev
-            if active.any():
+            if self._op_force_last_end > t_prev:
+                active = self._op_force_end > t_prev
                 extra = self._op_force * active[:, None]
                 base = inputs.external_force
                 inputs.external_force = extra if base is None else np.asarray(base) + extra
