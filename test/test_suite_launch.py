@@ -74,3 +74,15 @@ def test_nodes_declare_every_parameter_the_suite_sets(
         declared = set(future.result().result.names)
         wanted = set(overrides.get(node.key, {})) | set(params[node.node_name]["ros__parameters"])
         assert wanted <= declared, f"{node.node_name} does not declare {sorted(wanted - declared)}"
+
+
+def test_rig_up_asks_for_real_time_scheduling_only_where_the_loops_keep_the_clock() -> None:
+    params = yaml.safe_load(suite.suite_params_file().read_text())
+    controller = suite.CONTROLLER
+    assert params["rig_sim"]["ros__parameters"]["realtime_priority"] > 0
+    assert params[controller.node_name]["ros__parameters"]["realtime_priority"] > 0
+    for mode, expected in (("realtime", None), ("fast", 0), ("lockstep", 0)):
+        overrides = suite.node_overrides(
+            scenario="braking", mode=mode, variant="realtime", duration=1.0, run_dir="/tmp/x"
+        )
+        assert overrides.get(controller.key, {}).get("realtime_priority") == expected, mode

@@ -10,6 +10,8 @@ rig_sim:
     command_timeout: 0.05         # [s] stale brake command -> safe state
     safe_state: release
     statistics_warmup: 0.5        # [s] start-up frames not counted as late
+    realtime_priority: 50         # SCHED_FIFO for the loop in realtime mode, if the machine
+                                  # grants it (else a warning); 0: normal scheduling
 
 brake_controller:
   ros__parameters:
@@ -17,6 +19,7 @@ brake_controller:
     slip_reference_wet: 0.2
     slip_reference_dry: 0.1
     safe_output: release
+    realtime_priority: 50         # SCHED_FIFO for the control thread (rig up: realtime mode only)
 
 timing_monitor:
   ros__parameters:

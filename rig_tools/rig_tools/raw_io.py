@@ -68,10 +68,17 @@ class RawReader:
         self.subscription = io_node.create_subscription(
             msg_type, topic, _never_called, qos, raw=True
         )
+        self._last_received = 0
 
     def take(self) -> Iterator[tuple[bytes, int]]:
-        """Every sample received since the last take: (serialized bytes, receive time [ns of
-        the system clock])."""
+        """Every sample received since the last take, in the writer's order: (serialized bytes,
+        receive time [ns of the system clock]).
+
+        The times never decrease along the samples: where the reliability protocol repaired
+        a sample (received after later ones, but placed before them in the reader history),
+        the samples after it take its time, so a stable sort by time keeps each topic's order
+        (a recording read in log-time order, a monitor's sequence check).
+        """
         handle = self.subscription.handle
         with handle:
             while True:
@@ -79,7 +86,9 @@ class RawReader:
                 if taken is None:
                     return
                 data, info = taken
-                yield data, info["received_timestamp"]
+                received = max(info["received_timestamp"], self._last_received)
+                self._last_received = received
+                yield data, received
 
     def take_latest(self) -> tuple[bytes, int] | None:
         """Only the newest sample (the older ones are taken and dropped)."""

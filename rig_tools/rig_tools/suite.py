@@ -55,7 +55,7 @@ def node_overrides(
     are joined with ``/`` as text so both work. The simulator waits for the other suite nodes
     (plus ``extra_listeners``, e.g. the ``rig up`` observer) to listen before its first frame.
     """
-    return {
+    overrides: dict[str, dict[str, object]] = {
         SIMULATOR.key: {
             "scenario": scenario,
             "mode": mode,
@@ -69,6 +69,11 @@ def node_overrides(
         },
         RECORDER.key: {"output": _join(run_dir, "bag")},
     }
+    if isinstance(mode, str) and mode != "realtime":
+        # Fast and lockstep runs wait on messages, not on the clock: a FIFO control thread
+        # would only preempt the middleware threads that bring them.
+        overrides[CONTROLLER.key] = {"realtime_priority": 0}
+    return overrides
 
 
 def _join(directory: object, name: str) -> object:

@@ -135,3 +135,35 @@ def test_raise_other_threads_leaves_the_caller_alone() -> None:
         for task in os.listdir("/proc/self/task"):  # back to normal for the rest of the run
             with contextlib.suppress(OSError):
                 os.sched_setscheduler(int(task), os.SCHED_OTHER, os.sched_param(0))
+
+
+class _FakeHandle:
+    """Stands in for an rclpy subscription handle: hands out queued (data, info) samples."""
+
+    def __init__(self, received: list[int]) -> None:
+        self.samples = [(bytes([i]), {"received_timestamp": t}) for i, t in enumerate(received)]
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *_exc: object) -> None:
+        return None
+
+    def take_message(self, _msg_type: object, _raw: bool) -> Any:
+        return self.samples.pop(0) if self.samples else None
+
+
+def test_receive_times_never_decrease_in_take_order() -> None:
+    """A repaired sample (received late, taken in its place) must not put its topic out of
+    order once a batch is sorted by time."""
+    from rig_tools.raw_io import RawReader
+
+    reader = RawReader.__new__(RawReader)
+    reader.msg_type = RigState
+    reader._last_received = 0
+    # samples 0 and 3 on time, 1 and 2 repaired after 3 had been received
+    reader.subscription = type("Sub", (), {"handle": _FakeHandle([10, 40, 41, 30, 50])})()
+    times = [t for _, t in reader.take()]
+    assert times == [10, 40, 41, 41, 50]
+    reader.subscription.handle.samples = [(b"x", {"received_timestamp": 45})]
+    assert [t for _, t in reader.take()] == [50]  # across batches too
