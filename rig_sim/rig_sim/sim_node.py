@@ -248,7 +248,6 @@ class RigSimNode(Node):
         """Stop the loop thread (idempotent)."""
         self._stop.set()
         if self.cfg is not None:
-            self.mailbox.close()
             self._command_wait.wake()
         if self._thread is not None:
             self._thread.join(timeout)

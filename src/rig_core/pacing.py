@@ -11,8 +11,8 @@ Pieces:
       reason it is rejected (NaN, infinite, negative, above the maximum, unknown type).
     * :class:`BrakeArbiter` - which torque a frame applies: the latest valid command while it is
       fresh, the configured safe state (release or hold) once it is older than the timeout.
-    * :class:`CommandMailbox` - the thread-safe hand-over of commands from the I/O thread to the
-      loop thread, with the lockstep wait for the answer to a given frame.
+    * :class:`CommandMailbox` - the commands received between two frames of the loop, and the
+      latest frame any of them answered (what the lockstep wait needs).
     * :class:`LatencyHistogram` - fixed-bin histogram of durations with quantiles.
 """
 
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import enum
 import math
-import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -343,63 +342,36 @@ class RawBrakeCommand:
 
 
 class CommandMailbox:
-    """Thread-safe queue of received commands, drained by the loop once per frame.
+    """Queue of received commands between two frames of the loop thread, drained once per frame.
 
-    ``capacity`` bounds the queue (the oldest are dropped and counted in :attr:`dropped`).
+    The loop thread itself fills it (rig_sim takes the commands from the middleware at the
+    start of each frame), so it needs no lock. ``capacity`` bounds the queue (the oldest are
+    dropped and counted in :attr:`dropped`).
     """
 
     def __init__(self, *, capacity: int = 64) -> None:
         if capacity < 1:
             raise PacingError(f"capacity={capacity} out of range: must be >= 1")
-        self._queue: deque[RawBrakeCommand] = deque()
-        self._capacity = capacity
-        self._cond = threading.Condition()
+        self._queue: deque[RawBrakeCommand] = deque(maxlen=capacity)
         self.dropped = 0
-        #: Highest frame sequence answered by any command received so far (0: none).
+        #: Highest frame sequence answered by any command received so far (0: none); a command
+        #: answers ``RawBrakeCommand.answers`` (its ``state_sequence``, or the frame its stamp
+        #: names), and drained commands keep counting: the lockstep wait reads it.
         self.latest_answer = 0
-        self._closed = False
 
     def put(self, command: RawBrakeCommand) -> None:
-        with self._cond:
-            if len(self._queue) >= self._capacity:
-                self._queue.popleft()
-                self.dropped += 1
-            self._queue.append(command)
-            self.latest_answer = max(self.latest_answer, command.answers)
-            self._cond.notify_all()
+        if len(self._queue) == self._queue.maxlen:
+            self.dropped += 1  # the deque drops the oldest
+        self._queue.append(command)
+        self.latest_answer = max(self.latest_answer, command.answers)
 
     def drain(self) -> list[RawBrakeCommand]:
         """All commands received since the last drain, oldest first."""
-        with self._cond:
-            if not self._queue:
-                return []
-            items = list(self._queue)
-            self._queue.clear()
-            return items
-
-    def wait_for_answer(self, *, sequence: int, timeout: float) -> bool:
-        """Block until a command answering frame ``sequence`` (or a later one) has arrived.
-
-        A command answers frame ``RawBrakeCommand.answers`` (its ``state_sequence``, or the
-        frame its stamp names); commands taken by an earlier :meth:`drain` count too.
-        Returns False on timeout [s] or when closed.
-        """
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while self.latest_answer < sequence:
-                if self._closed:
-                    return False
-                remaining = deadline - time.monotonic()
-                if remaining <= 0.0:
-                    return False
-                self._cond.wait(remaining)
-            return True
-
-    def close(self) -> None:
-        """Wake every waiter for good (used at shutdown)."""
-        with self._cond:
-            self._closed = True
-            self._cond.notify_all()
+        if not self._queue:
+            return []
+        items = list(self._queue)
+        self._queue.clear()
+        return items
 
 
 # --------------------------------------------------------------------------------------------

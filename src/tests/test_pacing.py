@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import numpy as np
@@ -232,23 +231,17 @@ def test_mailbox_drains_in_order_and_bounds_its_size() -> None:
     assert box.drain() == []
 
 
-def test_mailbox_waits_for_the_answer_to_a_frame() -> None:
+def test_mailbox_keeps_the_latest_frame_answered() -> None:
     box = CommandMailbox()
+    assert box.latest_answer == 0
     box.put(_raw(1))
-    assert not box.wait_for_answer(sequence=2, timeout=0.01)
+    assert box.latest_answer == 1
     box.drain()
-    assert box.wait_for_answer(sequence=1, timeout=0.0)  # drained answers still count
-
-    def answer_later() -> None:
-        time.sleep(0.02)
-        box.put(_raw(0, stamp=3 * PERIOD))  # answers frame 3 by stamp, sequence unknown
-
-    thread = threading.Thread(target=answer_later)
-    thread.start()
-    assert box.wait_for_answer(sequence=2, timeout=5.0)  # a later answer covers frame 2
-    thread.join()
-    box.close()
-    assert not box.wait_for_answer(sequence=99, timeout=5.0)
+    assert box.latest_answer == 1  # drained answers still count
+    box.put(_raw(0, stamp=3 * PERIOD))  # answers frame 3 by stamp, sequence unknown
+    assert box.latest_answer == 3  # a later answer covers frame 2
+    box.put(_raw(2))
+    assert box.latest_answer == 3  # an older answer arriving late does not lower it
 
 
 def test_histogram_quantiles_against_numpy() -> None:
