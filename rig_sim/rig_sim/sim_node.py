@@ -39,7 +39,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rig_tools.cdr import LayoutReader
-from rig_tools.raw_io import RawIo
+from rig_tools.raw_io import RawIo, system_to_steady_offset_ns
 from rig_tools.realtime import raise_other_threads, request_fifo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -258,7 +258,7 @@ class RigSimNode(Node):
     # ---------------------------------------------------------------------------------------
     def _take_commands(self) -> None:
         """Move the brake commands received since the last call into the mailbox."""
-        to_steady = time.monotonic_ns() - time.time_ns()  # receive stamps: system clock
+        to_steady = system_to_steady_offset_ns()
         for data, received in self.command_reader.take():
             self._on_command(data, received + to_steady)
 

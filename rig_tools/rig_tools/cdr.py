@@ -123,21 +123,20 @@ class _Builder:
             self.value(path, type_name, getattr(msg, name))
 
 
-def layout_of(msg: Any) -> tuple[bytearray, dict[str, Field], list[int]]:
-    """Serialized bytes of ``msg``, the place of each primitive field by dotted path
-    (``header.stamp.sec``, ``velocity``, ``contacts[2].normal_force``) and the offsets of
-    every length prefix."""
+def layout_of(msg: Any) -> _Builder:
+    """``msg`` walked in wire order: its serialized bytes (``buf``), the place of each
+    primitive field by dotted path (``fields``: ``header.stamp.sec``, ``velocity``,
+    ``contacts[2].normal_force``), the offsets of every length prefix (``lengths``), of the
+    alignment bytes (``padding``) and the byte range of every string (``strings``)."""
     builder = _Builder()
     builder.message("", msg)
-    return builder.buf, builder.fields, builder.lengths
+    return builder
 
 
-def _same_content(msg: Any, data: bytes) -> bool:
-    """Whether ``data`` is ``msg`` serialized as laid out here, alignment bytes aside (rclpy
+def _same_content(builder: _Builder, data: bytes) -> bool:
+    """Whether ``data`` holds the bytes laid out in ``builder``, alignment bytes aside (rclpy
     leaves them uninitialised). rclpy's buffer may also end in a few unused bytes: its size
     estimate reserves alignment for empty arrays that the serializer then skips."""
-    builder = _Builder()
-    builder.message("", msg)
     ours = np.frombuffer(bytes(builder.buf), np.uint8)
     theirs = np.frombuffer(data, np.uint8)
     n = len(ours)
@@ -159,9 +158,10 @@ class MessageImage:
     def __init__(self, msg: Any) -> None:
         from rclpy.serialization import serialize_message
 
-        self.buf, self.fields, _ = layout_of(msg)
+        layout = layout_of(msg)
+        self.buf, self.fields = layout.buf, layout.fields
         expected = serialize_message(msg)
-        if not _same_content(msg, expected):
+        if not _same_content(layout, expected):
             raise CdrLayoutError(
                 f"{type(msg).__name__}: computed CDR layout differs from rclpy's serialization "
                 f"({len(self.buf)} against {len(expected)} bytes)"
@@ -231,9 +231,8 @@ class LayoutReader:
         from rclpy.serialization import deserialize_message
 
         msg = deserialize_message(data, self.msg_type)
-        builder = _Builder()
-        builder.message("", msg)
-        if not _same_content(msg, data):
+        builder = layout_of(msg)
+        if not _same_content(builder, data):
             raise CdrLayoutError(
                 f"{self.msg_type.__name__}: a received sample does not match its computed layout"
             )

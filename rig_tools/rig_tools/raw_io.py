@@ -90,13 +90,6 @@ class RawReader:
                 self._last_received = received
                 yield data, received
 
-    def take_latest(self) -> tuple[bytes, int] | None:
-        """Only the newest sample (the older ones are taken and dropped)."""
-        latest = None
-        for sample in self.take():
-            latest = sample
-        return latest
-
 
 class ReaderWait:
     """Blocks until one of ``readers`` has a sample, ``wake()`` is called, or a timeout."""

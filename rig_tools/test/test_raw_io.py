@@ -64,12 +64,6 @@ def test_reader_takes_batches_in_order_with_receive_stamps_and_follows_remaps(
         stamps = [t for _, t in taken]
         assert stamps == sorted(stamps) and before <= stamps[0] <= time.time_ns()
         assert list(reader.take()) == []
-        pub.publish(RigState(sequence=6))
-        pub.publish(RigState(sequence=7))
-        assert _until(lambda: wait.wait(0.0), 5.0)
-        time.sleep(0.1)
-        latest = reader.take_latest()
-        assert latest is not None and deserialize_message(latest[0], RigState).sequence == 7
 
         # wake() releases a wait from another thread
         released = threading.Event()
