@@ -43,11 +43,15 @@ SIM_STATUS = "rig_sim: plant"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
+def _stat_ticks(stat: str) -> int:
+    """utime + stime [clock ticks] from a /proc .../stat line (fields 14 and 15 of proc(5))."""
+    fields = stat.rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])
+
+
 def cpu_ticks(pid: int) -> int:
     """utime + stime of a process [clock ticks] (all its threads)."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return int(fields[11]) + int(fields[12])  # fields 14 and 15 of proc(5)
+    return _stat_ticks(Path(f"/proc/{pid}/stat").read_text())
 
 
 def thread_ticks(pid: int) -> dict[str, int]:
@@ -59,8 +63,7 @@ def thread_ticks(pid: int) -> dict[str, int]:
         except OSError:  # the thread ended meanwhile
             continue
         name = text[text.index("(") + 1 : text.rindex(")")]
-        fields = text.rsplit(")", 1)[1].split()
-        out[name] = out.get(name, 0) + int(fields[11]) + int(fields[12])
+        out[name] = out.get(name, 0) + _stat_ticks(text)
     return out
 
 

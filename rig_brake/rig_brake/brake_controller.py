@@ -446,12 +446,8 @@ class BrakeControllerNode(Node):
         """Publish the command image with the sequence of the RigState of ``stamp_ns``; waits
         for that state at most state_pairing_timeout (outside the lock), then sends 0."""
         state = self._states.get(stamp_ns)
-        flowing = (
-            self._last_state_rx_ns is not None
-            and time.monotonic_ns() - self._last_state_rx_ns < _STATES_GONE_NS
-        )
         waited = False
-        if state is None and self._pairing_timeout > 0.0 and flowing:
+        if state is None and self._pairing_timeout > 0.0 and self._states_flowing():
             waited = True
             deadline = time.monotonic() + self._pairing_timeout
             while state is None:
@@ -470,6 +466,13 @@ class BrakeControllerNode(Node):
                 self._counts["unpaired"] += 1
             self._pub.publish(image.image.payload())
             self._counts["commands"] += 1
+
+    def _states_flowing(self) -> bool:
+        """Whether RigStates arrive at all (else commands go out unpaired at once)."""
+        return (
+            self._last_state_rx_ns is not None
+            and time.monotonic_ns() - self._last_state_rx_ns < _STATES_GONE_NS
+        )
 
     def _safe_values(self) -> tuple[bool, int, tuple[float, float]]:
         """The configured safe output (enable, command type, torques): release (zero torque,
