@@ -99,7 +99,6 @@ class _CommandImage:
         msg.header.frame_id = frame_id
         self.image = MessageImage(msg)
         view = self.image.view
-        self.sec, self.nanosec = view("header.stamp.sec"), view("header.stamp.nanosec")
         self.state_sequence = view("state_sequence")
         self.enable, self.command_type = view("enable"), view("command_type")
         self.torque, self.slip_reference = view("torque"), view("slip_reference")
@@ -399,7 +398,7 @@ class BrakeControllerNode(Node):
             rs = vel[index[1]]
             if not (np.all(np.isfinite(ws)) and np.all(np.isfinite(rs))):
                 problem = "joint state velocities not finite (NaN or infinite)"
-        image.sec[0], image.nanosec[0] = divmod(stamp_ns, 1_000_000_000)
+        image.image.set_stamp(stamp_ns)
         if problem or not self._plant_healthy:
             self._counts["invalid_inputs"] += 1
             self._set_input_state("invalid" if problem else "plant_fault",

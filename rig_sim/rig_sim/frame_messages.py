@@ -35,22 +35,17 @@ _TIMING_INT64 = (
 )
 
 
-class _Stamped:
-    """A message image with views on its header stamp."""
-
-    def __init__(self, msg: object) -> None:
-        getattr(msg, "header").frame_id = FRAME_ID  # noqa: B009 - every plant message has one
-        self.image = MessageImage(msg)
-        self._sec = self.image.view("header.stamp.sec")
-        self._nanosec = self.image.view("header.stamp.nanosec")
-
-    def stamp(self, ns: int) -> None:
-        self._sec[0], self._nanosec[0] = divmod(ns, _NS)
+def _plant_image(msg: object) -> MessageImage:
+    """The byte image of a plant message, with the contract's frame id."""
+    getattr(msg, "header").frame_id = FRAME_ID  # noqa: B009 - every plant message has one
+    return MessageImage(msg)
 
 
-class _StateImage(_Stamped):
+class _StateImage:
+    """The RigState image of one friction set name (the string fixes the layout)."""
+
     def __init__(self, friction_set: str) -> None:
-        super().__init__(RigState(friction_set=friction_set))
+        self.image = _plant_image(RigState(friction_set=friction_set))
         view = self.image.view
         self.sequence = view("sequence")
         self.sim_time = view("sim_time")
@@ -74,17 +69,16 @@ class FrameMessages:
         self.points_per_wheel = points_per_wheel
         n_joints = len(JOINT_NAMES)
         zeros = [0.0] * n_joints
-        self._joint = _Stamped(
+        self._joint = _plant_image(
             JointState(name=list(JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros)
         )
-        self._position = self._joint.image.view("position")
-        self._velocity = self._joint.image.view("velocity")
-        self._effort = self._joint.image.view("effort")
+        self._position = self._joint.view("position")
+        self._velocity = self._joint.view("velocity")
+        self._effort = self._joint.view("effort")
         self._states: dict[str, _StateImage] = {}  # one image per friction set name
         self._state = self._state_image("")
 
-        self._timing = _Stamped(StepTiming())
-        timing = self._timing.image
+        self._timing = timing = _plant_image(StepTiming())
         self._timing_sequence = timing.view("sequence")
         self._timing_steps = timing.view("steps")
         self._timing_period = timing.view("period_ns")
@@ -100,8 +94,7 @@ class FrameMessages:
                 for p in range(points_per_wheel):
                     slots.append((2 * w + s) * MAX_POINTS_PER_WHEEL + p)
                     contacts.append(ContactState(wheelset=w, side=s, point=p))
-        self._contacts = _Stamped(ContactStates(contacts=contacts))
-        image = self._contacts.image
+        self._contacts = image = _plant_image(ContactStates(contacts=contacts))
         self._contacts_sequence = image.view("sequence")
         self._slots = np.array(slots, dtype=np.intp)
         self._contact_f64 = image.elements("<f8")
@@ -151,14 +144,14 @@ class FrameMessages:
         self.angle += 0.5 * dt * (speed + self._prev_speed)
         self._prev_speed[:] = speed
 
-        self._joint.stamp(stamp_ns)
+        self._joint.set_stamp(stamp_ns)
         self._position[:] = self.angle
         self._velocity[:] = speed
         self._effort[:N_WHEELSETS] = out.wheelset_torque
         self._effort[N_WHEELSETS:] = out.roller_torque
 
         st = self._state = self._state_image(friction_set)
-        st.stamp(stamp_ns)
+        st.image.set_stamp(stamp_ns)
         st.sequence[0] = out.sequence
         st.sim_time[0] = out.sim_time
         st.roller_surface_speed[:] = out.roller_surface_speed
@@ -169,7 +162,7 @@ class FrameMessages:
         st.healthy[0] = bool(out.healthy)
 
     def joint_payload(self) -> bytes:
-        return self._joint.image.payload()
+        return self._joint.payload()
 
     def state_payload(self) -> bytes:
         return self._state.image.payload()
@@ -179,21 +172,21 @@ class FrameMessages:
         int64_fields: tuple[int, ...],
     ) -> bytes:
         """StepTiming of the frame; ``int64_fields`` in the order of ``_TIMING_INT64``."""
-        self._timing.stamp(stamp_ns)
+        self._timing.set_stamp(stamp_ns)
         self._timing_sequence[0] = sequence
         self._timing_steps[0] = steps
         self._timing_period[0] = period_ns
         self._timing_overrun[0] = overrun
         self._timing_int64[self._timing_index] = int64_fields
-        return self._timing.image.payload()
+        return self._timing.payload()
 
     def fill_contacts(self, out: FrameOutput, *, stamp_ns: int) -> bytes:
-        self._contacts.stamp(stamp_ns)
+        self._contacts.set_stamp(stamp_ns)
         self._contacts_sequence[0] = out.sequence
         rows = np.asarray(out.contacts)[self._slots]
         self._contact_f64[self._contact_float_index] = rows[:, 1:]
         self._contact_u8[self._contact_active_index] = rows[:, _COL_ACTIVE] > 0.5
-        return self._contacts.image.payload()
+        return self._contacts.payload()
 
     def fill_clock(self, stamp_ns: int) -> bytes:
         self._clock_sec[0], self._clock_nanosec[0] = divmod(stamp_ns, _NS)

@@ -167,6 +167,13 @@ class MessageImage:
                 f"({len(self.buf)} against {len(expected)} bytes)"
             )
         self.msg_type = type(msg)
+        self._stamp: tuple[np.ndarray, np.ndarray] | None = None
+
+    def set_stamp(self, ns: int) -> None:
+        """Write ``header.stamp`` [ns] (messages that start with a std_msgs/Header)."""
+        if self._stamp is None:
+            self._stamp = (self.view("header.stamp.sec"), self.view("header.stamp.nanosec"))
+        self._stamp[0][0], self._stamp[1][0] = divmod(ns, 1_000_000_000)
 
     def view(self, path: str) -> np.ndarray:
         try:

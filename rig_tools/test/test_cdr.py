@@ -67,6 +67,11 @@ def test_stamp_and_unknown_field() -> None:
     msg = RigState()
     msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345
     assert cdr.stamp_ns(serialize_message(msg)) == 12_000_000_345
+    image = cdr.MessageImage(RigState())
+    image.set_stamp(7_000_000_042)
+    assert cdr.stamp_ns(image.payload()) == 7_000_000_042
+    with pytest.raises(cdr.CdrLayoutError, match=r"no primitive field 'header\.stamp\.sec'"):
+        cdr.MessageImage(Clock()).set_stamp(1)
     with pytest.raises(cdr.CdrLayoutError, match="no primitive field 'nope'"):
         cdr.MessageImage(msg).view("nope")
     with pytest.raises(cdr.CdrLayoutError, match=r"no primitive fields \['nope'\]"):
