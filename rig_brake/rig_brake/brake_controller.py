@@ -32,7 +32,6 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -147,7 +146,7 @@ class BrakeControllerNode(Node):
         self._counts = {"commands": 0, "invalid_inputs": 0, "stale_events": 0, "unpaired": 0}
         self._compute_ns_max = 0
         self._compute_ns_last = 0
-        self._last_ref = np.full(2, math.nan)
+        self._last_ref: tuple[float, ...] = (math.nan, math.nan)
         self._last_diag_ns = 0
         self._last_tick_ns = time.monotonic_ns()
         self.create_timer(self._watchdog_period, self._on_watchdog)
@@ -394,9 +393,11 @@ class BrakeControllerNode(Node):
                 f"joint state has {len(vel)} velocities for {len(self._index_names)} joints"
             )
         else:
-            ws = vel[index[0]]
-            rs = vel[index[1]]
-            if not (np.all(np.isfinite(ws)) and np.all(np.isfinite(rs))):
+            # plain floats: numpy on 2 or 4 values costs microseconds per call at 1 kHz
+            speeds = vel.tolist()
+            ws = [speeds[i] for i in index[0]]
+            rs = [speeds[i] for i in index[1]]
+            if not all(map(math.isfinite, ws)) or not all(map(math.isfinite, rs)):
                 problem = "joint state velocities not finite (NaN or infinite)"
         image.image.set_stamp(stamp_ns)
         if problem or not self._plant_healthy:
@@ -415,9 +416,9 @@ class BrakeControllerNode(Node):
                 if 0.0 < step <= self._input_timeout:
                     dt = step
             self._last_stamp_ns = stamp_ns
-            v = float(np.mean(rs)) * self._config.roller_radius
+            v = sum(rs) / len(rs) * self._config.roller_radius
             braking = self._trigger.update(v)
-            refs = self._reference.wheelset_references()
+            refs = self._reference.wheelset_reference_values
             torque = self._controller.step(
                 dt=dt, wheelset_speed=ws, roller_speed=rs, slip_reference=refs, braking=braking
             )

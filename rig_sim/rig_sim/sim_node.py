@@ -694,8 +694,9 @@ class RigSimNode(Node):
                     self.lockstep_timeouts += 1
                     arbiter.expire()
                 self._lockstep_waiting_failed = not answered
-            elif not realtime:
-                time.sleep(0)  # fast mode: let the I/O thread take the GIL now and then
+            # Fast mode does not yield here: the I/O thread gets the GIL within the switch
+            # interval when it asks, and a sleep(0) per frame cost ~75 us (a context switch
+            # on this VM), most of a frame.
             self._diagnostics_on_change()
 
 

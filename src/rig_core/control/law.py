@@ -236,6 +236,8 @@ class SlipController:
         self._torque = np.zeros(N_WHEELSETS)
         self._slip = np.full(N_WHEELSETS, np.nan)
         self._flags = np.zeros(N_WHEELSETS)
+        #: step inputs: wheelset speeds, roller speeds, slip references
+        self._inputs = (np.zeros(N_WHEELSETS), np.zeros(2 * N_WHEELSETS), np.zeros(N_WHEELSETS))
 
     @property
     def config(self) -> SlipControllerConfig:
@@ -283,14 +285,24 @@ class SlipController:
         """
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
             raise ControlError(f"dt = {dt!r} is out of range: must be finite and > 0 [s]")
-        ws = np.ascontiguousarray(wheelset_speed, dtype=np.float64)
-        rs = np.ascontiguousarray(roller_speed, dtype=np.float64)
-        ref = np.ascontiguousarray(slip_reference, dtype=np.float64)
-        if ws.shape != (N_WHEELSETS,) or rs.shape != (2 * N_WHEELSETS,) or ref.shape != (2,):
+        # Copied into preallocated inputs: lists or arrays alike, no arrays built per step.
+        ws, rs, ref = self._inputs
+        try:
+            if (
+                len(wheelset_speed) != N_WHEELSETS  # type: ignore[arg-type]
+                or len(roller_speed) != 2 * N_WHEELSETS  # type: ignore[arg-type]
+                or len(slip_reference) != N_WHEELSETS  # type: ignore[arg-type]
+            ):
+                raise ValueError
+            ws[:] = wheelset_speed
+            rs[:] = roller_speed
+            ref[:] = slip_reference
+        except (TypeError, ValueError):
             raise ControlError(
-                f"shapes wheelset_speed {ws.shape}, roller_speed {rs.shape}, "
-                f"slip_reference {ref.shape}: expected (2,), (4,), (2,)"
-            )
+                f"shapes wheelset_speed {np.shape(wheelset_speed)}, roller_speed "
+                f"{np.shape(roller_speed)}, slip_reference {np.shape(slip_reference)}: "
+                "expected (2,), (4,), (2,) of numbers"
+            ) from None
         _control_step(
             self._p, self._state, float(dt), ws, rs, ref, bool(braking),
             self._torque, self._slip, self._flags,

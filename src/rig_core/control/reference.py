@@ -58,6 +58,7 @@ class FrictionReference:
         }
         self._conditions = [FrictionCondition(initial)] * N_ROLLERS
         self._wheel_ref = np.full(N_ROLLERS, self._by_condition[FrictionCondition(initial)])
+        self._wheelset_ref = self._wheelset_values()
 
     def apply(self, *, wheel: int, condition: int, override: float = math.nan) -> None:
         """Set the condition of ``wheel`` (0..3, -1 all); a finite ``override`` is used instead.
@@ -83,6 +84,7 @@ class FrictionReference:
         for i in wheels:
             self._conditions[i] = cond
             self._wheel_ref[i] = ref
+        self._wheelset_ref = self._wheelset_values()
 
     @property
     def conditions(self) -> tuple[FrictionCondition, ...]:
@@ -90,9 +92,17 @@ class FrictionReference:
 
     def wheelset_references(self) -> FloatArray:
         """Slip reference per wheelset [-], shape (2,)."""
-        return np.array(
-            [min(self._wheel_ref[2 * w], self._wheel_ref[2 * w + 1]) for w in range(N_WHEELSETS)]
-        )
+        return np.array(self._wheelset_ref)
+
+    @property
+    def wheelset_reference_values(self) -> tuple[float, ...]:
+        """The same as plain floats, kept from the last :meth:`apply` (the 1 kHz path)."""
+        return self._wheelset_ref
+
+    def _wheelset_values(self) -> tuple[float, ...]:
+        # a wheelset brakes to the lower (more cautious) of its two wheels' references
+        r = self._wheel_ref.tolist()
+        return tuple(min(r[2 * w], r[2 * w + 1]) for w in range(N_WHEELSETS))
 
 
 @dataclass(slots=True, kw_only=True)

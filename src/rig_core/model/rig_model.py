@@ -238,6 +238,15 @@ class RigModel:
         self._args = self._kernel_args()  # the arrays persist: build the tuple once
         self._iy = (STATE_INDEX["wheelset_front.y"], STATE_INDEX["wheelset_rear.y"])
         self._iyaw = (STATE_INDEX["wheelset_front.yaw"], STATE_INDEX["wheelset_rear.yaw"])
+        # state entries a frame reports, gathered in one step: roller speeds (4), wheelset
+        # speeds (2), wheelset lateral (2), wheelset yaw (2)
+        self._out_index = np.array(
+            [*range(ROLLER0, ROLLER0 + 4), *range(SPIN0, SPIN0 + 2), *self._iy, *self._iyaw],
+            dtype=np.intp,
+        )
+        self._torque_index = np.r_[
+            kern.A_BRAKE : kern.A_BRAKE + 2, kern.A_DRIVE : kern.A_DRIVE + 4
+        ].astype(np.intp)
         self.reset()
         # load (or compile) the frame kernel now, not in the first advance/run: a zero-frame
         # call returns after the fault check and changes nothing
@@ -439,18 +448,23 @@ class RigModel:
     # ------------------------------------------------------------------ inputs
     def validate_inputs(self, inputs: PlantInputs) -> None:
         """Check inputs; raise ParameterError naming the field, value and allowed range."""
-        bt = np.asarray(inputs.brake_torque, dtype=float)
-        if bt.shape != (2,):
-            raise ParameterError(f"brake_torque = {bt!r} must be 2 finite values >= 0 N m")
-        b0, b1 = bt.tolist()
-        # per-frame path: scalar checks (numpy reductions on 2 values cost microseconds)
+        # Per-frame path: scalar checks on plain floats (a numpy reduction on 2 or 4 values
+        # costs microseconds; this runs at 1 kHz).
+        bt = inputs.brake_torque
+        try:
+            b0, b1 = (float(b) for b in (bt.tolist() if isinstance(bt, np.ndarray) else bt))
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"brake_torque = {bt!r} must be 2 finite values >= 0 N m"
+            ) from None
         if not (math.isfinite(b0) and math.isfinite(b1) and b0 >= 0.0 and b1 >= 0.0):
             raise ParameterError(f"brake_torque = {bt!r} must be 2 finite values >= 0 N m")
         v = inputs.roller_speed_setpoint
         if not math.isfinite(v) or not -40.0 <= v <= 40.0:
             raise ParameterError(f"roller_speed_setpoint = {v!r} outside [-40, 40] m/s")
-        fr = np.asarray(inputs.friction)
-        if fr.shape != (4,) or not all(c in _FRICTION_CODES for c in fr.tolist()):
+        fr = inputs.friction
+        codes = fr.tolist() if isinstance(fr, np.ndarray) else list(fr)
+        if np.ndim(fr) != 1 or len(codes) != 4 or not _FRICTION_CODES.issuperset(codes):
             raise ParameterError(f"friction = {fr!r} must be 4 FrictionCondition values")
         if inputs.external_force is not None:
             ef = np.asarray(inputs.external_force, dtype=float)
@@ -662,32 +676,30 @@ class RigModel:
         return inp, rows
 
     def _make_output(self, seq: int) -> FrameOutput:
-        x = self._x
-        aux = self._w["aux"]
-        cont = self._w["ccont"].reshape(N_CONTACT_SLOTS, N_CONTACT_FIELDS).copy()
-        om_r = x[ROLLER0 : ROLLER0 + 4].copy()
+        # One gather from the state and one from the torques; the fields are views of these
+        # fresh arrays, so a FrameOutput keeps its numbers when the model moves on.
+        xs = self._x[self._out_index]
+        torques = self._w["aux"][self._torque_index]
+        om_r = xs[0:4]
         surf = om_r * self._R
-        om_w = x[SPIN0 : SPIN0 + 2].copy()
         sl = surf.tolist()
-        ow = om_w.tolist()
+        ow = xs[4:6].tolist()
         sv = []
         for w in range(2):
             v = 0.5 * (sl[2 * w] + sl[2 * w + 1])
             sv.append(1.0 - ow[w] * self._r0 / v if abs(v) > 1e-9 else 0.0)
-        slip = np.array(sv)
-        iy, iyaw = self._iy, self._iyaw
         return FrameOutput(
             sequence=seq,
             sim_time=seq * self.frame_period,
-            wheelset_speed=om_w,
+            wheelset_speed=xs[4:6],
             roller_speed=om_r,
-            wheelset_torque=aux[kern.A_BRAKE : kern.A_BRAKE + 2].copy(),
-            roller_torque=aux[kern.A_DRIVE : kern.A_DRIVE + 4].copy(),
+            wheelset_torque=torques[0:2],
+            roller_torque=torques[2:6],
             roller_surface_speed=surf,
-            wheelset_slip=slip,
-            wheelset_lateral=np.array([x[iy[0]], x[iy[1]]]),
-            wheelset_yaw=np.array([x[iyaw[0]], x[iyaw[1]]]),
-            contacts=cont,
+            wheelset_slip=np.array(sv),
+            wheelset_lateral=xs[6:8],
+            wheelset_yaw=xs[8:10],
+            contacts=self._w["ccont"].reshape(N_CONTACT_SLOTS, N_CONTACT_FIELDS).copy(),
             phase_ns=dict(self._phase_ns),
             healthy=self._healthy,
             fault=self._fault,

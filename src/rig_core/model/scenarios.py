@@ -85,14 +85,16 @@ class Scenario:
         return i
 
     def inputs_at(self, t: float) -> PlantInputs:
-        """Open-loop plant inputs at time t [s]."""
+        """Open-loop plant inputs at time t [s] (``external_force`` None while no pulse acts)."""
         torque = np.array(self.brake_torques[self._segment(self.brake_times, t)], dtype=float)
         fr = np.array(
             self.friction_conditions[self._segment(self.friction_times, t)], dtype=np.int64
         )
-        ext = np.zeros((len(BODY_NAMES), 3))
+        ext = None  # no force acting (most frames): nothing to build or check
         for f in self.forces:
             if f.start <= t < f.start + f.duration:
+                if ext is None:
+                    ext = np.zeros((len(BODY_NAMES), 3))
                 ext[BODY_NAMES.index(f.body)] += f.force
         return PlantInputs(
             brake_torque=torque,
