@@ -73,6 +73,8 @@ _NS = 1_000_000_000
 _OK, _WARN, _ERROR = 0, 1, 2
 #: Frames whose publish time is kept for the loop-latency match (a ring indexed by sequence).
 _PUBLISH_RING = 4096
+#: fast mode (and lockstep frames without a wait) yield the GIL every this many frames
+_YIELD_FRAMES = 10
 #: A frame is "late" when it is published more than this fraction of the period after its
 #: deadline (the issue's 10 % criterion).
 LATE_FRACTION = 0.1
@@ -694,9 +696,11 @@ class RigSimNode(Node):
                     self.lockstep_timeouts += 1
                     arbiter.expire()
                 self._lockstep_waiting_failed = not answered
-            # Fast mode does not yield here: the I/O thread gets the GIL within the switch
-            # interval when it asks, and a sleep(0) per frame cost ~75 us (a context switch
-            # on this VM), most of a frame.
+            elif not realtime and seq % _YIELD_FRAMES == 0:
+                # Let the I/O thread take the GIL: a loop that only lets go of it inside short
+                # C calls (publish, take) takes it straight back, and the services starve.
+                # Not every frame: each yield is a context switch (~75 us here).
+                time.sleep(0)
             self._diagnostics_on_change()
 
 
