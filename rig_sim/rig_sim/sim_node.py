@@ -74,7 +74,7 @@ _OK, _WARN, _ERROR = 0, 1, 2
 #: Frames whose publish time is kept for the loop-latency match (a ring indexed by sequence).
 _PUBLISH_RING = 4096
 #: fast mode (and lockstep frames without a wait) yield the GIL every this many frames
-_YIELD_FRAMES = 10
+_YIELD_FRAMES = 50
 #: A frame is "late" when it is published more than this fraction of the period after its
 #: deadline (the issue's 10 % criterion).
 LATE_FRACTION = 0.1

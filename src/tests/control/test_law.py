@@ -243,6 +243,19 @@ def test_step_rejects_bad_arguments() -> None:
     with pytest.raises(ControlError, match="shape"):
         ctrl.step(dt=1e-3, wheelset_speed=[0, 0, 0], roller_speed=[0] * 4,
                   slip_reference=[0.2, 0.2], braking=True)
+    for bad in (5.0, np.zeros((2, 2)), ["a", "b"]):  # a scalar must not broadcast
+        with pytest.raises(ControlError, match=r"shapes wheelset_speed"):
+            ctrl.step(dt=1e-3, wheelset_speed=bad, roller_speed=[0] * 4,
+                      slip_reference=[0.2, 0.2], braking=True)
+    # lists and arrays give the same torque
+    a = SlipController(SlipControllerConfig())
+    b = SlipController(SlipControllerConfig())
+    args = {"dt": 1e-3, "braking": True}
+    ta = a.step(wheelset_speed=[9.0, 9.5], roller_speed=[8.0] * 4, slip_reference=[0.1, 0.2],
+                **args)
+    tb = b.step(wheelset_speed=np.array([9.0, 9.5]), roller_speed=np.full(4, 8.0),
+                slip_reference=np.array([0.1, 0.2]), **args)
+    np.testing.assert_array_equal(ta, tb)
 
 
 def test_warm_up_leaves_the_controller_as_new() -> None:

@@ -29,6 +29,7 @@ def test_paper_references_and_switching() -> None:
     ref.apply(wheel=0, condition=FrictionCondition.CUSTOM, override=0.15)
     ref.apply(wheel=1, condition=FrictionCondition.CUSTOM, override=0.15)
     np.testing.assert_array_equal(ref.wheelset_references(), [0.15, 0.2])
+    assert ref.wheelset_reference_values == (0.15, 0.2)  # the 1 kHz path's cached floats
     assert ref.conditions[0] is FrictionCondition.CUSTOM
 
 
