@@ -7,6 +7,7 @@ import pytest
 
 from rig_core.model import RigModel, load_scenario
 from rig_core.model.couplings import build_couplings, mass_matrix
+from rig_core.model.errors import ParameterError
 from rig_core.model.layout import BODY_NAMES, N_Q, STATE_INDEX, V0, position_map
 from rig_core.model.run import run_scenario
 from rig_core.model.scenarios import parse_scenario
@@ -257,6 +258,25 @@ def test_api_contract(rt_braking, braking):
         m.set_friction_set(0, "nope")
     with pytest.raises(Exception, match="brake_torque"):
         m.advance(1, PlantInputs(brake_torque=np.array([-1.0, 0.0])))
+    bad_inputs = {
+        "brake_torque": [
+            PlantInputs(brake_torque=v)  # type: ignore[arg-type]
+            for v in (np.zeros(3), np.zeros((2, 1)), np.array([np.nan, 0.0]), 1.0, [1.0, "x"])
+        ],
+        "friction": [
+            PlantInputs(friction=v)  # type: ignore[arg-type]
+            for v in (np.zeros(3, dtype=np.int64), np.zeros((4, 1), dtype=np.int64), [0, 0, 0, 7])
+        ],
+        "external_force": [
+            PlantInputs(external_force=np.full((len(BODY_NAMES), 3), np.nan)),
+            PlantInputs(external_force=np.zeros((2, 3))),
+        ],
+    }
+    for field_name, cases in bad_inputs.items():
+        for inputs in cases:
+            with pytest.raises(ParameterError, match=field_name):
+                m.advance(1, inputs)
+    assert m.advance(1, PlantInputs(brake_torque=[1.0, 2.0])).healthy  # type: ignore[arg-type]
 
 
 def test_rotations_stay_small_in_850n_run(params):
