@@ -10,6 +10,8 @@ Figures (one JSON object on the last line of stdout):
                           of the command answering k (matched by stamp/sequence), in rig_sim;
     cpu_pct               CPU of each process over the window, from /proc/<pid>/stat
                           utime + stime deltas, in % of one core (the machine has 200 %);
+                          the monitor and the recorder share the process "observers" as in
+                          the suite (--observers separate: one process each);
     suite_cpu_pct         their sum;
     cpu_threads_pct       per process, CPU of each thread name (>= 0.5 %): where it goes
                           (Python threads, the middleware's dds.* threads);
@@ -21,6 +23,7 @@ Figures (one JSON object on the last line of stdout):
 Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--warmup 3]
                                 [--realtime-priority 0..99]  (SCHED_FIFO for the sim loop and
                                 the control thread; 0 = normal scheduling)
+                                [--observers one-process|separate]
 Runs in its own ROS domain with localhost-only discovery.
 """
 
@@ -146,16 +149,19 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
     started: dict[str, Any] = {}
     notes: list[str] = []
     try:
-        if installed("rig_tools", "recorder"):
-            started["recorder"] = procs.start_node(
-                "rig_tools", "recorder", parameters={"output": str(run_dir / "bag")}
-            )
+        bag = {"output": str(run_dir / "bag")}
+        if args.observers == "one-process" and installed("rig_tools", "observers"):
+            # as the suite runs them (rig_tools.suite.OBSERVERS)
+            started["observers"] = procs.start_node("rig_tools", "observers", parameters=bag)
         else:
-            notes.append("recorder not installed")
-        if installed("rig_tools", "timing_monitor"):
-            started["timing_monitor"] = procs.start_node("rig_tools", "timing_monitor")
-        else:
-            notes.append("timing_monitor not installed")
+            if installed("rig_tools", "recorder"):
+                started["recorder"] = procs.start_node("rig_tools", "recorder", parameters=bag)
+            else:
+                notes.append("recorder not installed")
+            if installed("rig_tools", "timing_monitor"):
+                started["timing_monitor"] = procs.start_node("rig_tools", "timing_monitor")
+            else:
+                notes.append("timing_monitor not installed")
         started["brake_controller"], controller = start_controller(
             procs, mode="realtime", priority=args.realtime_priority
         )
@@ -270,6 +276,10 @@ def main(argv: list[str] | None = None) -> int:
         "--realtime-priority", type=int, default=0,
         help="SCHED_FIFO priority of the sim loop and the control thread (0: normal)",
     )
+    parser.add_argument(
+        "--observers", choices=("one-process", "separate"), default="one-process",
+        help="monitor and recorder in one process, as the suite runs them, or one each",
+    )
     args = parser.parse_args(argv)
 
     from rig_testing.domain import lease_domain_id
@@ -301,7 +311,8 @@ def main(argv: list[str] | None = None) -> int:
         "frame_rate_hz": 1000,
         "window_s": rt["window_s"],
         "controller": rt["controller"],
-        "nodes": sorted(rt["cpu"]),
+        "observers": args.observers,
+        "processes": sorted(rt["cpu"]),
         "notes": rt["notes"],
         "frames": int(_f(sim, "statistics_frames")),
         "late_frame_pct": round(_f(sim, "late_frame_pct"), 4),

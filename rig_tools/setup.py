@@ -25,6 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             # one line per executable, sorted by name
+            "observers = rig_tools.observers:main",
             "recorder = rig_tools.recorder:main",
             "replay = rig_tools.replay:main",
             "rig = rig_tools.cli:main",

@@ -19,6 +19,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rig_tools.report import PLOTS
 
 from rig_msgs.msg import RigState
+from rig_tools import suite
 
 pytestmark = pytest.mark.system
 
@@ -155,7 +156,7 @@ def test_ctrl_c_during_rig_up_leaves_no_process_and_a_readable_bag(tmp_path: Pat
     assert "stopped by SIGINT" in stdout
 
     pids = _started_pids(stdout)
-    assert set(pids) == {"sim", "brake", "monitor", "recorder"}
+    assert set(pids) == {process.key for process in suite.SUITE} == {"sim", "brake", "observers"}
     assert all(_gone(pid) for pid in pids.values()), pids
 
     messages = _mcap_messages(run_dir / "bag")

@@ -27,24 +27,39 @@ def test_launch_file_builds_its_nodes_from_the_suite_list() -> None:
         if isinstance(node, ast.ImportFrom) and node.module == "rig_tools.suite"
         for alias in node.names
     }
-    assert {"SUITE", "node_overrides", "suite_params_file"} <= imported
+    assert {"SUITE", "node_overrides", "process_parameters", "suite_params_file"} <= imported
     calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
     node_calls = [c for c in calls if isinstance(c.func, ast.Name) and c.func.id == "Node"]
-    assert len(node_calls) == 1, "one Node(...) per suite entry, in a comprehension over SUITE"
+    assert len(node_calls) == 1, "one Node(...) per suite process, in a comprehension over SUITE"
     keywords = {k.arg: ast.unparse(k.value) for k in node_calls[0].keywords}
-    assert keywords["package"] == "node.package"
-    assert keywords["executable"] == "node.executable"
-    assert keywords["name"] == "node.node_name"
+    assert keywords["package"] == "process.package"
+    assert keywords["executable"] == "process.executable"
+    assert keywords["name"] == "process.node_name"
+    assert "process_parameters(process, overrides)" in keywords["parameters"]
     installed = Path(suite.suite_params_file()).parents[1] / "launch" / LAUNCH_FILE.name
     assert installed.read_text() == LAUNCH_FILE.read_text(), "the installed launch file is stale"
 
 
 def test_every_suite_node_is_installed_and_has_a_parameter_section() -> None:
     params = yaml.safe_load(suite.suite_params_file().read_text())
-    for node in suite.SUITE:
+    for process in suite.SUITE:
+        assert executable_path(process.package, process.executable).is_file()
+    for node in suite.SUITE_NODES:  # each node also runs alone
         assert executable_path(node.package, node.executable).is_file()
         assert "ros__parameters" in params[node.node_name], node.node_name
-    assert set(params) == {node.node_name for node in suite.SUITE}
+    assert set(params) == {node.node_name for node in suite.SUITE_NODES}
+    assert suite.SUITE_NODES.count(suite.MONITOR) == suite.SUITE_NODES.count(suite.RECORDER) == 1
+
+
+def test_process_parameters_merge_the_overrides_of_its_nodes() -> None:
+    overrides = suite.node_overrides(
+        scenario="braking", mode="realtime", variant="realtime", duration=1.0, run_dir="/r"
+    )
+    merged = suite.process_parameters(suite.OBSERVERS, overrides)
+    assert merged == {**overrides["monitor"], **overrides["recorder"]}
+    assert merged["output"] == "/r/bag" and merged["summary_path"] == "/r/timing_summary.json"
+    with pytest.raises(ValueError, match="share override names"):
+        suite.process_parameters(suite.OBSERVERS, {"monitor": {"x": 1}, "recorder": {"x": 2}})
 
 
 def test_nodes_declare_every_parameter_the_suite_sets(
@@ -54,19 +69,19 @@ def test_nodes_declare_every_parameter_the_suite_sets(
         scenario="braking", mode="realtime", variant="realtime", duration=1.0, run_dir=tmp_path
     )
     params = yaml.safe_load(suite.suite_params_file().read_text())
-    for node in suite.SUITE:
+    for process in suite.SUITE:
         # With the run's overrides, as rig up starts them (outputs land in tmp_path).
         processes.start(
             node_argv(
-                node.package,
-                node.executable,
+                process.package,
+                process.executable,
                 params_files=[suite.suite_params_file()],
-                parameters=overrides.get(node.key, {}),
+                parameters=suite.process_parameters(process, overrides),
             ),
-            name=node.key,
+            name=process.key,
         )
     probe = ros.node("suite_probe")
-    for node in suite.SUITE:
+    for node in suite.SUITE_NODES:
         client = probe.create_client(ListParameters, f"/{node.node_name}/list_parameters")
         assert ros.spin_until(client.service_is_ready, timeout=60.0), node.node_name
         future = client.call_async(ListParameters.Request())

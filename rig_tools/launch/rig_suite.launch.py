@@ -2,14 +2,14 @@
 
     ros2 launch rig_tools rig_suite.launch.py scenario:=braking mode:=realtime run_dir:=/tmp/run
 
-The node list and the per-node overrides come from ``rig_tools.suite``, as for ``rig up``.
+The process list and the per-node overrides come from ``rig_tools.suite``, as for ``rig up``.
 """
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from rig_tools.suite import SUITE, node_overrides, suite_params_file
+from rig_tools.suite import SUITE, node_overrides, process_parameters, suite_params_file
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -33,14 +33,14 @@ def generate_launch_description() -> LaunchDescription:
         duration=config["duration"],
         run_dir=config["run_dir"],
     )
-    nodes = [
+    processes = [
         Node(
-            package=node.package,
-            executable=node.executable,
-            name=node.node_name,
-            parameters=[config["params_file"], overrides.get(node.key, {})],
+            package=process.package,
+            executable=process.executable,
+            name=process.node_name,  # None for the observers: their nodes keep their names
+            parameters=[config["params_file"], process_parameters(process, overrides)],
             output="screen",
         )
-        for node in SUITE
+        for process in SUITE
     ]
-    return LaunchDescription([*declared, *nodes])
+    return LaunchDescription([*declared, *processes])

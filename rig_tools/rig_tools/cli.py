@@ -294,15 +294,15 @@ def cmd_up(
     with _forward_signals(procs) as forward:
         observer = RunObserver(scenario_spec)
         try:
-            for node in suite.SUITE:
+            for process in suite.SUITE:
                 proc = procs.start_node(
-                    node.package,
-                    node.executable,
-                    name=node.key,
+                    process.package,
+                    process.executable,
+                    name=process.key,
                     params_files=[params_file],
-                    parameters=overrides.get(node.key, {}),
+                    parameters=suite.process_parameters(process, overrides),
                 )
-                print(f"rig up: started {node.key} (pid {proc.pid})", flush=True)
+                print(f"rig up: started {process.key} (pid {proc.pid})", flush=True)
             outcome = observer.follow(
                 duration=sim_duration, processes=procs.processes, startup_timeout=startup_timeout
             )

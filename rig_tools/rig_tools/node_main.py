@@ -1,4 +1,4 @@
-"""The common life of a rig_tools node process.
+"""The common life of a rig_tools node process (one node, or several sharing the process).
 
 rclpy is initialised without its own signal handlers; SIGINT and SIGTERM set a stop event that
 the node's loop watches, so the node always leaves through its clean-up (a recorder closes its
@@ -31,13 +31,53 @@ def install_stop_handlers() -> threading.Event:
     return stop
 
 
-def spin_until_stopped(node: Node, *, stop: threading.Event, executor: Any) -> None:
-    """Spin ``node`` until a stop signal, rclpy shutdown, or the node sets ``failed``."""
-    executor.add_node(node)
-    while not stop.is_set() and rclpy.ok(context=node.context):
+def spin_until_stopped(*nodes: Node, stop: threading.Event, executor: Any) -> None:
+    """Spin ``nodes`` until a stop signal, rclpy shutdown, or a node sets ``failed``."""
+    for node in nodes:
+        executor.add_node(node)
+    context = nodes[0].context
+    while not stop.is_set() and rclpy.ok(context=context):
         executor.spin_once(timeout_sec=0.1)
-        if getattr(node, "failed", False):
+        if any(getattr(node, "failed", False) for node in nodes):
             break
+
+
+def run_nodes(
+    name: str,
+    args: Sequence[str] | None,
+    make_nodes: Sequence[Callable[[], Node]],
+    body: Callable[[list[Node], threading.Event], int],
+    *,
+    errors: Mapping[type[Exception], int] | None = None,
+) -> int:
+    """Run one process of one or more nodes; return its exit code.
+
+    Args:
+        name: process name, for the one-line error message.
+        args: command line (``None``: ``sys.argv``).
+        make_nodes: build the nodes, in order (each declares and validates its parameters).
+        body: the nodes' work until ``stop`` is set; returns the exit code.
+        errors: further exception types that end the process with one line, and their codes
+            (``ConfigError`` always gives ``EXIT_CONFIG``).
+    """
+    codes: dict[type[Exception], int] = {ConfigError: EXIT_CONFIG, **(errors or {})}
+    rclpy.init(
+        args=list(args) if args is not None else None,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    stop = install_stop_handlers()
+    nodes: list[Node] = []
+    try:
+        for make in make_nodes:
+            nodes.append(make())
+        return body(nodes, stop)
+    except tuple(codes) as exc:
+        print(f"[{name}] error: {exc}", file=sys.stderr)
+        return next(code for kind, code in codes.items() if isinstance(exc, kind))
+    finally:
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def run_node(
@@ -48,30 +88,9 @@ def run_node(
     *,
     errors: Mapping[type[Exception], int] | None = None,
 ) -> int:
-    """Run one node process; return its exit code.
+    """Run a process of one node (see :func:`run_nodes`)."""
 
-    Args:
-        name: node name, for the one-line error message.
-        args: command line (``None``: ``sys.argv``).
-        make_node: builds the node (declares and validates its parameters).
-        body: the node's work until ``stop`` is set; returns the exit code.
-        errors: further exception types that end the process with one line, and their codes
-            (``ConfigError`` always gives ``EXIT_CONFIG``).
-    """
-    codes: dict[type[Exception], int] = {ConfigError: EXIT_CONFIG, **(errors or {})}
-    rclpy.init(
-        args=list(args) if args is not None else None,
-        signal_handler_options=SignalHandlerOptions.NO,
-    )
-    stop = install_stop_handlers()
-    node: NodeT | None = None
-    try:
-        node = make_node()
-        return body(node, stop)
-    except tuple(codes) as exc:
-        print(f"[{name}] error: {exc}", file=sys.stderr)
-        return next(code for kind, code in codes.items() if isinstance(exc, kind))
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    def one(nodes: list[Node], stop: threading.Event) -> int:
+        return body(nodes[0], stop)
+
+    return run_nodes(name, args, [make_node], one, errors=errors)

@@ -277,6 +277,19 @@ class Recorder(Node):
         return self.thread.error
 
 
+    def close_run(self) -> int:
+        """End the recording (:meth:`finish`), log how it went; the process exit code."""
+        error = self.finish()
+        if error is not None:
+            self.get_logger().error(f"recording failed: {error}")
+            return 1
+        self.get_logger().info(
+            f"recording closed: {self.writer.messages_written} messages in "
+            f"{self.writer.segments_closed} segment(s) under {self.writer.root.resolve()}"
+        )
+        return 0
+
+
 def _record(node: Recorder, stop: threading.Event) -> int:
     from rclpy.experimental import EventsExecutor
 
@@ -284,16 +297,9 @@ def _record(node: Recorder, stop: threading.Event) -> int:
     try:
         spin_until_stopped(node, stop=stop, executor=executor)
     finally:
-        error = node.finish()
+        code = node.close_run()
         executor.shutdown()
-    if error is not None:
-        node.get_logger().error(f"recording failed: {error}")
-        return 1
-    node.get_logger().info(
-        f"recording closed: {node.writer.messages_written} messages in "
-        f"{node.writer.segments_closed} segment(s) under {node.writer.root.resolve()}"
-    )
-    return 0
+    return code
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -1,4 +1,4 @@
-"""The node suite of one SIL run: which nodes, from which packages, with which parameter file.
+"""The node suite of one SIL run: which nodes, in which processes, with which parameter file.
 
 ``rig up`` and the launch file ``launch/rig_suite.launch.py`` both start exactly this list, and
 a test checks the list against what the packages install.
@@ -6,6 +6,7 @@ a test checks the list against what the packages install.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
@@ -13,7 +14,7 @@ from typing import Final
 
 @dataclass(frozen=True)
 class SuiteNode:
-    """One node of the suite: started as ``ros2 run <package> <executable>``."""
+    """One node of the suite; each can also run alone as ``ros2 run <package> <executable>``."""
 
     key: str
     package: str
@@ -21,13 +22,38 @@ class SuiteNode:
     node_name: str
 
 
+@dataclass(frozen=True)
+class SuiteProcess:
+    """One process of the suite, ``ros2 run <package> <executable>``, hosting ``nodes``."""
+
+    key: str
+    package: str
+    executable: str
+    nodes: tuple[SuiteNode, ...]
+
+    @classmethod
+    def alone(cls, node: SuiteNode) -> SuiteProcess:
+        return cls(node.key, node.package, node.executable, (node,))
+
+    @property
+    def node_name(self) -> str | None:
+        """The name to give a one-node process (None: its nodes keep their own names)."""
+        return self.nodes[0].node_name if len(self.nodes) == 1 else None
+
+
 SIMULATOR: Final = SuiteNode("sim", "rig_sim", "rig_sim_node", "rig_sim")
 CONTROLLER: Final = SuiteNode("brake", "rig_brake", "brake_controller", "brake_controller")
 MONITOR: Final = SuiteNode("monitor", "rig_tools", "timing_monitor", "timing_monitor")
 RECORDER: Final = SuiteNode("recorder", "rig_tools", "recorder", "recorder")
 
+#: The monitor and the recorder share a process: one delivery of each sample for both
+#: (rig_tools.observers).
+OBSERVERS: Final = SuiteProcess("observers", "rig_tools", "observers", (MONITOR, RECORDER))
+
 #: Start order: the observers first so they see the first frame, the plant last.
-SUITE: Final = (RECORDER, MONITOR, CONTROLLER, SIMULATOR)
+SUITE: Final = (OBSERVERS, SuiteProcess.alone(CONTROLLER), SuiteProcess.alone(SIMULATOR))
+#: Every node of the suite, in start order.
+SUITE_NODES: Final = tuple(node for process in SUITE for node in process.nodes)
 
 #: The suite's parameter file, one section per node name, installed with rig_tools.
 SUITE_PARAMS_NAME: Final = "suite.yaml"
@@ -61,7 +87,7 @@ def node_overrides(
             "mode": mode,
             "variant": variant,
             "duration": duration,
-            "start_subscribers": len(SUITE) - 1 + extra_listeners,
+            "start_subscribers": len(SUITE_NODES) - 1 + extra_listeners,
         },
         MONITOR.key: {
             "summary_path": _join(run_dir, "timing_summary.json"),
@@ -74,6 +100,24 @@ def node_overrides(
         # would only preempt the middleware threads that bring them.
         overrides[CONTROLLER.key] = {"realtime_priority": 0}
     return overrides
+
+
+def process_parameters(
+    process: SuiteProcess, overrides: Mapping[str, Mapping[str, object]]
+) -> dict[str, object]:
+    """The ``-p`` values of ``process``: the overrides of all its nodes (``node_overrides``).
+
+    Every node of a process sees them all and takes the ones it declares, so two nodes of one
+    process must not be given the same parameter name.
+    """
+    merged: dict[str, object] = {}
+    for node in process.nodes:
+        values = overrides.get(node.key, {})
+        clash = sorted(set(values) & set(merged))
+        if clash:
+            raise ValueError(f"process {process.key}: nodes share override names {clash}")
+        merged.update(values)
+    return merged
 
 
 def _join(directory: object, name: str) -> object:

@@ -380,6 +380,14 @@ class TimingMonitor(Node):
             "levels_published": self.level_counts,
         }
 
+    def close_run(self) -> int:
+        """Take the last samples and write the summary; the process exit code."""
+        self.poll()  # the samples since the last poll belong to the run
+        path = self.write_summary()
+        if path is not None:
+            self.get_logger().info(f"timing summary written to {path.resolve()}")
+        return 0
+
     def write_summary(self) -> Path | None:
         if not self.summary_path:
             return None
@@ -399,11 +407,8 @@ def _monitor(node: TimingMonitor, stop: threading.Event) -> int:
         spin_until_stopped(node, stop=stop, executor=executor)
     finally:
         executor.shutdown()
-        node.poll()  # the samples since the last poll belong to the run
-        path = node.write_summary()
-        if path is not None:
-            node.get_logger().info(f"timing summary written to {path.resolve()}")
-    return 0
+        code = node.close_run()
+    return code
 
 
 def main(args: Sequence[str] | None = None) -> int:
