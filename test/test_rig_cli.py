@@ -111,6 +111,8 @@ def test_rig_replay_plays_the_recorded_states_back(
             "/rig/state",
             "--remap",
             "/rig/state:=/replayed/state",
+            "--wait-for-subscribers",  # this probe's subscription, not a fixed delay
+            "1",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

@@ -167,6 +167,7 @@ def cmd_replay(
     topics: Sequence[str],
     remap: Sequence[str],
     clock: bool,
+    wait_for_subscribers: int = 0,
 ) -> int:
     """Replay a recording onto its topics with the replay node; Ctrl-C stops it."""
     from rig_tools.launcher import ProcessSet
@@ -182,6 +183,7 @@ def cmd_replay(
         "start_offset_s": start,
     }
     parameters["publish_clock"] = clock
+    parameters["wait_for_subscribers"] = wait_for_subscribers
     # String lists as YAML with quoted items: ':=' inside an unquoted item breaks rcl's parser.
     if topics:
         parameters["topics"] = "[" + ",".join(f"'{t}'" for t in topics) + "]"
@@ -371,6 +373,10 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--topics", nargs="*", default=[])
     replay.add_argument("--remap", nargs="*", default=[], help="/from:=/to")
     replay.add_argument("--clock", action="store_true", help="publish /clock")
+    replay.add_argument(
+        "--wait-for-subscribers", type=int, default=0, metavar="N",
+        help="before playing, wait (up to 30 s) until every played topic has N subscribers",
+    )
 
     report = sub.add_parser("report", help="plots and a summary of a run")
     report.add_argument("source", type=Path, help="run folder, bag or .npz time series")
@@ -416,6 +422,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 topics=args.topics,
                 remap=args.remap,
                 clock=args.clock,
+                wait_for_subscribers=args.wait_for_subscribers,
             )
         if args.command == "report":
             return cmd_report(source=args.source, output=args.output)
