@@ -3,6 +3,7 @@
 from rig_core.timing.levels import Level, Thresholds, evaluate, evaluate_rtf
 from rig_core.timing.ring import RingBuffer
 from rig_core.timing.stats import (
+    MISSING,
     Clock,
     LatencyMatcher,
     RealTimeFactor,
@@ -13,6 +14,7 @@ from rig_core.timing.stats import (
 )
 
 __all__ = [
+    "MISSING",
     "Clock",
     "LatencyMatcher",
     "Level",

@@ -37,6 +37,27 @@ class RingBuffer:
         if self._size < self._data.shape[0]:
             self._size += 1
 
+    def extend(self, values: npt.ArrayLike) -> None:
+        """Append ``values`` in order (as many ``append`` calls); only the newest ``capacity``
+        of them can stay, so a longer batch writes just its tail."""
+        v = np.asarray(values, dtype=np.int64).reshape(-1)
+        n = int(v.shape[0])
+        cap = int(self._data.shape[0])
+        if n == 0:
+            return
+        if n >= cap:
+            self._data[:] = v[n - cap :]
+            self._head = 0
+            self._size = cap
+            return
+        head = self._head
+        first = min(n, cap - head)
+        self._data[head : head + first] = v[:first]
+        if first < n:
+            self._data[: n - first] = v[first:]
+        self._head = (head + n) % cap
+        self._size = min(cap, self._size + n)
+
     def clear(self) -> None:
         self._head = 0
         self._size = 0

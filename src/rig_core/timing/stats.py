@@ -20,12 +20,14 @@ number does not increase, as ``ros2 topic hz`` does when time jumps back: a new 
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from rig_core.timing.ring import RingBuffer
 
@@ -34,6 +36,21 @@ Clock = Callable[[], int]
 Scope = Literal["run", "interval"]
 
 _MAX_WINDOW = 10_000_000
+
+#: In the batch forms (``record_many``, ``LatencyMatcher.batch``): the element of an optional
+#: quantity that a sample does not carry (where the per-sample form takes or returns None).
+MISSING = -(2**63)
+
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+def _as_int64(values: npt.ArrayLike) -> IntArray:
+    return np.asarray(values, dtype=np.int64).reshape(-1)
+
+
+def _int64(values: npt.ArrayLike | None) -> IntArray | None:
+    return None if values is None else _as_int64(values)
 
 
 def _p99(values: np.ndarray) -> int:
@@ -93,6 +110,26 @@ class _Series:
         if v < self._int_min:
             self._int_min = v
             self._min = min(self._min, v)
+
+    def add_many(self, values: IntArray) -> None:
+        """``add`` of every element of ``values`` (int64, 1-D) in order, in a few array calls."""
+        n = int(values.shape[0])
+        if n == 0:
+            return
+        self._ring.extend(values)
+        hi = int(values.max())
+        lo = int(values.min())
+        # int64 sum when it cannot wrap around, else exact in Python integers
+        total = int(values.sum()) if n * max(abs(hi), abs(lo)) < 2**63 else sum(values.tolist())
+        self._n += n
+        self._sum += total
+        self._int_n += n
+        if hi > self._int_max:
+            self._int_max = hi
+            self._max = max(self._max, hi)
+        if lo < self._int_min:
+            self._int_min = lo
+            self._min = min(self._min, lo)
 
     @property
     def count(self) -> int:
@@ -299,6 +336,129 @@ class StreamStats:
         self._last_t = t
         self._last_arrival = arrival
 
+    def record_many(
+        self,
+        *,
+        t_ns: npt.ArrayLike | None = None,
+        sequence: npt.ArrayLike | None = None,
+        lateness_ns: npt.ArrayLike | None = None,
+        overrun: npt.ArrayLike | None = None,
+        compute_ns: npt.ArrayLike | None = None,
+        latency_ns: npt.ArrayLike | None = None,
+    ) -> None:
+        """Add a batch of samples, oldest first: the same as ``record`` of each in order.
+
+        Every argument is a 1-D array of one value per sample (all of the same length, at
+        least one given), or None when no sample of the batch carries that quantity. In
+        ``lateness_ns``, ``compute_ns`` and ``latency_ns`` the value :data:`MISSING` stands
+        for None of that one sample. ``t_ns`` None: every sample's time is the clock now
+        (read once for the batch, as is the arrival time of all its samples). A sample
+        whose time goes backwards or whose sequence does not increase resets the stream
+        before it is recorded, as in ``record``: the batch is split there.
+
+        Args:
+            t_ns: sample times [ns], int64.
+            sequence: frame sequence numbers, int64.
+            lateness_ns: each sample's own lateness [ns] (int64, MISSING: from the period).
+            overrun: bool per sample.
+            compute_ns: compute time per sample [ns] (int64, MISSING: none).
+            latency_ns: loop latency per sample [ns] (int64, MISSING: none).
+        """
+        t_in = _int64(t_ns)
+        seq = _int64(sequence)
+        late_in = _int64(lateness_ns)
+        comp = _int64(compute_ns)
+        lat = _int64(latency_ns)
+        over = None if overrun is None else np.asarray(overrun, dtype=np.bool_).reshape(-1)
+        given = [a for a in (t_in, seq, late_in, over, comp, lat) if a is not None]
+        if not given:
+            raise ValueError("record_many: no array given (the batch size is unknown)")
+        n = len(given[0])
+        if any(len(a) != n for a in given):
+            raise ValueError(f"record_many: arrays of different lengths {[len(a) for a in given]}")
+        if n == 0:
+            return
+        arrival = self._clock()
+        t = np.full(n, arrival, dtype=np.int64) if t_in is None else t_in
+        # where a sample resets the stream: against the sample before it (or the stream's last)
+        restart = np.empty(n, dtype=np.bool_)
+        restart[1:] = t[1:] < t[:-1]
+        restart[0] = self._last_t is not None and int(t[0]) < self._last_t
+        if seq is not None:
+            restart[1:] |= seq[1:] <= seq[:-1]
+            if self._last_seq is not None and int(seq[0]) <= self._last_seq:
+                restart[0] = True
+        starts = np.flatnonzero(restart).tolist()
+        bounds = ([0] if not starts or starts[0] != 0 else []) + starts + [n]
+        for a, b in itertools.pairwise(bounds):
+            if restart[a]:
+                self.reset()
+            self._record_run(
+                t[a:b],
+                None if seq is None else seq[a:b],
+                None if late_in is None else late_in[a:b],
+                None if over is None else over[a:b],
+                None if comp is None else comp[a:b],
+                None if lat is None else lat[a:b],
+            )
+            self._last_arrival = arrival
+
+    def _record_run(
+        self,
+        t: IntArray,
+        seq: IntArray | None,
+        lateness: IntArray | None,
+        overrun: BoolArray | None,
+        compute: IntArray | None,
+        latency: IntArray | None,
+    ) -> None:
+        """Samples that do not reset the stream (times non-decreasing, sequences increasing)."""
+        m = int(t.shape[0])
+        if seq is not None:
+            first, last = int(seq[0]), int(seq[-1])
+            # sequences increase strictly here: the gaps add up to the span minus the samples
+            gap = last - first - (m - 1)
+            if self._last_seq is not None:
+                gap += first - self._last_seq - 1
+            self._lost += gap
+            self._int_lost += gap
+            self._last_seq = last
+            if self._first_seq is None:
+                self._first_seq = first
+
+        late: IntArray | None = None
+        if self._last_t is not None:
+            periods = np.diff(t, prepend=np.int64(self._last_t))
+            self._periods.add_many(periods)
+            late = periods - self.config.relative_deadline_ns
+        elif m > 1:
+            periods = np.diff(t)
+            self._periods.add_many(periods)
+            late = np.empty(m, dtype=np.int64)
+            late[0] = MISSING
+            late[1:] = periods - self.config.relative_deadline_ns
+        if lateness is not None:
+            late = lateness if late is None else np.where(lateness != MISSING, lateness, late)
+        if late is not None:
+            known = late != MISSING
+            self._lateness.add_many(late if known.all() else late[known])
+            missed = late > 0  # MISSING is negative
+            if overrun is not None:
+                missed |= overrun
+            misses = int(np.count_nonzero(missed))
+        else:
+            misses = 0 if overrun is None else int(np.count_nonzero(overrun))
+        self._misses += misses
+        self._int_misses += misses
+        for series, values in ((self._compute, compute), (self._latency, latency)):
+            if values is not None:
+                known = values != MISSING
+                series.add_many(values if known.all() else values[known])
+
+        self._samples += m
+        self._int_samples += m
+        self._last_t = int(t[-1])
+
     def end_interval(self) -> None:
         """Close the current interval; the next ``summary("interval")`` starts from here."""
         for series in (self._periods, self._lateness, self._compute, self._latency):
@@ -405,6 +565,93 @@ class LatencyMatcher:
         self.matched += 1
         return int(t_ns) - int(self._t[slot])
 
+    def batch(
+        self,
+        *,
+        state_sequence: npt.ArrayLike,
+        state_stamp_ns: npt.ArrayLike,
+        state_t_ns: npt.ArrayLike,
+        command_state_sequence: npt.ArrayLike,
+        command_stamp_ns: npt.ArrayLike,
+        command_t_ns: npt.ArrayLike,
+    ) -> IntArray:
+        """States and commands of one batch, as ``state`` and ``command`` calls in the order of
+        a stable sort by arrival time of the states followed by the commands (so a command sees
+        every state that arrived before it or at the same time, and no later one).
+
+        Returns the latency of each command [ns] (int64), :data:`MISSING` where ``command``
+        returns None. Vectorised when every state has a sequence (> 0), every command names
+        one, the states of the batch have distinct slots and each kind arrives in time order;
+        otherwise the calls are made one by one.
+        """
+        seq, stamp, t = (_as_int64(a) for a in (state_sequence, state_stamp_ns, state_t_ns))
+        cseq, cstamp, ct = (
+            _as_int64(a) for a in (command_state_sequence, command_stamp_ns, command_t_ns)
+        )
+        ns, nc = int(seq.shape[0]), int(cseq.shape[0])
+        if not (stamp.shape[0] == t.shape[0] == ns and cstamp.shape[0] == ct.shape[0] == nc):
+            raise ValueError("LatencyMatcher.batch: arrays of one kind differ in length")
+        cap = int(self._seq.shape[0])
+        fast = (
+            (ns == 0 or (int(seq[0]) > 0 and bool(np.all(seq[1:] > seq[:-1]))
+                         and int(seq[-1]) - int(seq[0]) < cap and bool(np.all(t[1:] >= t[:-1]))))
+            and (nc == 0 or (bool(np.all(cseq > 0)) and bool(np.all(ct[1:] >= ct[:-1]))))
+        )
+        if not fast:
+            return self._batch_in_order(seq, stamp, t, cseq, cstamp, ct)
+        out = np.full(nc, MISSING, dtype=np.int64)
+        if nc:
+            slot = cseq % cap
+            occupant_seq = self._seq[slot]
+            occupant_t = self._t[slot]
+            if ns:
+                # the batch state that takes the command's slot (distinct slots: at most one),
+                # if it came before the command
+                s0 = int(seq[0])
+                candidate = s0 + (slot - s0 % cap) % cap
+                j = np.minimum(np.searchsorted(seq, candidate), ns - 1)
+                seen = np.searchsorted(t, ct, side="right")
+                take = (seq[j] == candidate) & (j < seen)
+                occupant_seq = np.where(take, seq[j], occupant_seq)
+                occupant_t = np.where(take, t[j], occupant_t)
+            hit = occupant_seq == cseq
+            out[hit] = ct[hit] - occupant_t[hit]
+            matched = int(np.count_nonzero(hit))
+            self.matched += matched
+            self.unmatched += nc - matched
+        if ns:
+            slots = seq % cap
+            self._seq[slots] = seq
+            self._stamp[slots] = stamp
+            self._t[slots] = t
+        return out
+
+    def _batch_in_order(
+        self,
+        seq: IntArray,
+        stamp: IntArray,
+        t: IntArray,
+        cseq: IntArray,
+        cstamp: IntArray,
+        ct: IntArray,
+    ) -> IntArray:
+        out = np.full(cseq.shape[0], MISSING, dtype=np.int64)
+        events = sorted(
+            [(v, 0, i) for i, v in enumerate(t.tolist())]
+            + [(v, 1, i) for i, v in enumerate(ct.tolist())],
+            key=lambda e: e[0],
+        )
+        for _, kind, i in events:
+            if kind == 0:
+                self.state(sequence=int(seq[i]), stamp_ns=int(stamp[i]), t_ns=int(t[i]))
+            else:
+                latency = self.command(
+                    state_sequence=int(cseq[i]), stamp_ns=int(cstamp[i]), t_ns=int(ct[i])
+                )
+                if latency is not None:
+                    out[i] = latency
+        return out
+
 
 class RealTimeFactor:
     """Simulated time advanced per steady time elapsed, over the run and over a recent window.
@@ -435,6 +682,33 @@ class RealTimeFactor:
         self._last = (int(sim_ns), int(steady_ns))
         self._sim.append(sim_ns)
         self._steady.append(steady_ns)
+
+    def record_many(self, *, sim_ns: npt.ArrayLike, steady_ns: npt.ArrayLike) -> None:
+        """``record`` of each pair of a batch, in order (int64 arrays of one length)."""
+        sim, steady = _as_int64(sim_ns), _as_int64(steady_ns)
+        n = int(sim.shape[0])
+        if steady.shape[0] != n:
+            raise ValueError("RealTimeFactor.record_many: arrays of different lengths")
+        if n == 0:
+            return
+        back = np.empty(n, dtype=np.bool_)
+        back[1:] = (sim[1:] < sim[:-1]) | (steady[1:] < steady[:-1])
+        back[0] = self._last is not None and (
+            int(sim[0]) < self._last[0] or int(steady[0]) < self._last[1]
+        )
+        restarts = np.flatnonzero(back)
+        start = 0
+        if restarts.size:
+            self.resets += int(restarts.size)
+            self._sim.clear()
+            self._steady.clear()
+            start = int(restarts[-1])
+            self._first = None
+        if self._first is None:
+            self._first = (int(sim[start]), int(steady[start]))
+        self._last = (int(sim[-1]), int(steady[-1]))
+        self._sim.extend(sim[start:])
+        self._steady.extend(steady[start:])
 
     @staticmethod
     def _ratio(d_sim: int, d_steady: int) -> float | None:
