@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -233,6 +234,11 @@ class LayoutReader:
         self._scalars = struct.Struct("<")
         self._scalar_slots: list[int] = []
         self._arrays: list[tuple[int, Field]] = []
+        self._fields: list[Field] = []
+        # bytes that fix the layout (length prefixes; string contents with check_strings):
+        # their offsets and their values in the current layout, for read_many
+        self._fixed_at = np.empty(0, dtype=np.intp)
+        self._fixed = np.empty(0, dtype=np.uint8)
 
     def _relayout(self, data: bytes) -> None:
         from rclpy.serialization import deserialize_message
@@ -257,6 +263,11 @@ class LayoutReader:
         self._strings = (
             [(a, b, bytes(data[a:b])) for a, b in builder.strings] if self.check_strings else []
         )
+        self._fields = fields
+        fixed = [range(o, o + 4) for o in builder.lengths]
+        fixed += [range(a, b) for a, b, _ in self._strings]
+        self._fixed_at = np.array([i for r in fixed for i in r], dtype=np.intp)
+        self._fixed = np.frombuffer(data, np.uint8)[self._fixed_at].copy()
         self.message = msg
         self.relayouts += 1
 
@@ -275,6 +286,51 @@ class LayoutReader:
             out[slot] = value
         for slot, f in self._arrays:
             out[slot] = np.frombuffer(data, dtype=f.dtype, count=f.count, offset=f.offset)
+        return out
+
+    def read_many(self, samples: Sequence[bytes]) -> list[np.ndarray]:
+        """The requested paths (scalars only) of many samples: one array per path, of the
+        field's dtype, one element per sample in order; the values ``read`` gives for each.
+
+        The samples of the layout of the first one are read together (their bytes joined,
+        each field read at its offset with one stride); a sample of another layout is read
+        alone, as by ``read`` (which lays it out anew).
+        """
+        n = len(samples)
+        if n == 0:
+            dtypes = [f.dtype for f in self._fields] or ["<i8"] * len(self.paths)  # no layout yet
+            return [np.empty(0, dtype=d) for d in dtypes]
+        if not self._same_layout(samples[0]):
+            self._relayout(samples[0])
+        if self._arrays:
+            raise CdrLayoutError(
+                f"{self.msg_type.__name__}: read_many reads scalars only, not "
+                f"{[self.paths[slot] for slot, _ in self._arrays]}"
+            )
+        size, fields = self._size, self._fields
+        same = [i for i, d in enumerate(samples) if len(d) == size]
+        joined = b"".join(samples) if len(same) == n else b"".join(samples[i] for i in same)
+        rows = np.frombuffer(joined, np.uint8).reshape(len(same), size)
+        if self._fixed_at.size:
+            fits = (rows[:, self._fixed_at] == self._fixed).all(axis=1)
+        else:
+            fits = np.ones(len(same), dtype=np.bool_)
+        columns = [
+            np.ndarray((len(same),), dtype=f.dtype, buffer=joined, offset=f.offset,
+                       strides=(size,))
+            for f in fields
+        ]
+        if len(same) == n and bool(fits.all()):
+            return [c.copy() for c in columns]
+        out = [np.empty(n, dtype=f.dtype) for f in fields]
+        at = np.asarray(same, dtype=np.intp)
+        for column, values in zip(out, columns, strict=True):
+            column[at[fits]] = values[fits]
+        fast = set(at[fits].tolist())
+        for i in range(n):  # the others one by one (each may change the layout)
+            if i not in fast:
+                for column, value in zip(out, self.read(samples[i]), strict=True):
+                    column[i] = value
         return out
 
 

@@ -76,3 +76,77 @@ def test_stamp_and_unknown_field() -> None:
         cdr.MessageImage(msg).view("nope")
     with pytest.raises(cdr.CdrLayoutError, match=r"no primitive fields \['nope'\]"):
         cdr.LayoutReader(RigState, ["nope"]).read(serialize_message(msg))
+
+
+def _joint_states(rng: np.random.Generator, n: int) -> list[bytes]:
+    """Joint states of a few shapes (name lengths, counts, frame ids), mostly the first."""
+    shapes = [(["front_wheelset", "rear_wheelset"], "rig"), (["front_wheelset", "rear_wheelsex"],
+              "rig"), (["a", "b", "c"], "rig"), (["front_wheelset", "rear_wheelset"], "rig2")]
+    out = []
+    for k in range(n):
+        names, frame_id = shapes[0] if rng.random() < 0.7 else shapes[int(rng.integers(0, 4))]
+        js = JointState(name=names, position=[float(k)] * len(names),
+                        velocity=[0.5 * k] * len(names), effort=[])
+        js.header.frame_id = frame_id
+        js.header.stamp.sec, js.header.stamp.nanosec = k, int(rng.integers(0, 10**9))
+        out.append(serialize_message(js))
+    return out
+
+
+@pytest.mark.parametrize("check_strings", [False, True])
+def test_read_many_equals_read_of_each(check_strings: bool) -> None:
+    rng = np.random.default_rng(5)
+    samples = _joint_states(rng, 400)
+    paths = ["header.stamp.nanosec", "header.stamp.sec"]
+    batch = cdr.LayoutReader(JointState, paths, check_strings=check_strings)
+    loop = cdr.LayoutReader(JointState, paths, check_strings=check_strings)
+    a = 0
+    while a < len(samples):
+        b = a + int(rng.choice([1, 2, 7, 40]))
+        got = batch.read_many(samples[a:b])
+        expected = [loop.read(d) for d in samples[a:b]]
+        for slot, column in enumerate(got):
+            assert column.dtype == np.dtype(["<u4", "<i4"][slot])
+            assert column.tolist() == [row[slot] for row in expected]
+        a = b
+    assert batch.relayouts > 10  # the shapes changed within batches
+
+
+def test_read_many_of_the_stream_messages() -> None:
+    timings = [StepTiming(sequence=2**40 + k, frame_start_ns=-k, deadline_ns=k % 2,
+                          lateness_ns=-5 * k, overrun=k % 3 == 0, total_ns=77 + k)
+               for k in range(20)]
+    fields = ["sequence", "frame_start_ns", "deadline_ns", "lateness_ns", "overrun", "total_ns"]
+    reader = cdr.LayoutReader(StepTiming, fields)
+    got = reader.read_many([serialize_message(m) for m in timings])
+    for path, column in zip(fields, got, strict=True):
+        assert column.tolist() == [int(getattr(m, path)) for m in timings], path
+    assert reader.relayouts == 1
+    cmds = [BrakeCommand(state_sequence=k, compute_time_ns=3 * k, torque=[1.0, 2.0])
+            for k in range(5)]
+    for cmd in cmds:
+        cmd.header.frame_id = "x" * (len(cmds) % 3)
+    sequence, compute = cdr.LayoutReader(BrakeCommand, ["state_sequence", "compute_time_ns"]
+                                         ).read_many([serialize_message(m) for m in cmds])
+    assert sequence.tolist() == list(range(5)) and compute.tolist() == [0, 3, 6, 9, 12]
+    assert [c.size for c in reader.read_many([])] == [0] * len(fields)
+    with pytest.raises(cdr.CdrLayoutError, match=r"scalars only, not \['torque'\]"):
+        cdr.LayoutReader(BrakeCommand, ["torque"]).read_many([serialize_message(cmds[0])])
+
+
+def test_read_many_tells_layouts_of_one_length_apart() -> None:
+    # the same number of bytes, but the sequence moves with the frame id's length
+    shapes = [("a", "x" * 17), ("a" * 12, "x")]
+    samples, expected = [], []
+    for k in range(12):
+        frame_id, friction_set = shapes[k % 3 == 2]
+        msg = RigState(sequence=1000 + k, friction_set=friction_set, healthy=k % 2 == 0)
+        msg.header.frame_id = frame_id
+        samples.append(serialize_message(msg))
+        expected.append((1000 + k, int(k % 2 == 0)))
+    assert len({len(d) for d in samples}) == 1
+    offsets = {cdr.layout_of(deserialize_message(d, RigState)).fields["sequence"].offset
+               for d in samples}
+    assert len(offsets) == 2
+    sequence, healthy = cdr.LayoutReader(RigState, ["sequence", "healthy"]).read_many(samples)
+    assert list(zip(sequence.tolist(), healthy.tolist(), strict=True)) == expected
