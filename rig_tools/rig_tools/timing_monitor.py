@@ -228,9 +228,9 @@ class TimingMonitor(Node):
         for t_ns, handler, data in batch:
             handler(data, t_ns)
 
-    def _on_timing(self, data: bytes, _t_ns: int) -> None:
+    def _on_timing(self, data: bytes, t_ns: int) -> None:
         seq, frame_start, deadline, lateness, overrun, total = self._timing_fields.read(data)
-        self.streams[contract.STEP_TIMING].record(sequence=seq)
+        self.streams[contract.STEP_TIMING].record(t_ns=t_ns, sequence=seq)
         self.streams[SIM_FRAME].record(
             t_ns=frame_start,
             sequence=seq,
@@ -246,9 +246,9 @@ class TimingMonitor(Node):
         self.matcher.state(sequence=seq, stamp_ns=stamp, t_ns=t_ns)
         self.rtf.record(sim_ns=stamp, steady_ns=t_ns)
 
-    def _on_joints(self, data: bytes, _t_ns: int) -> None:
+    def _on_joints(self, data: bytes, t_ns: int) -> None:
         frame = round(cdr.stamp_ns(data) / self.frame_ns)
-        self.streams[contract.JOINT_STATES].record(sequence=frame)
+        self.streams[contract.JOINT_STATES].record(t_ns=t_ns, sequence=frame)
 
     def _on_command(self, data: bytes, t_ns: int) -> None:
         state_sequence, compute_ns = self._command_fields.read(data)
