@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Literal
+from operator import le, lt, sub
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -41,16 +42,14 @@ _MAX_WINDOW = 10_000_000
 #: quantity that a sample does not carry (where the per-sample form takes or returns None).
 MISSING = -(2**63)
 
-IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
+#: A batch of integers: a sequence of ints or a 1-D numpy integer (or bool) array.
+Ints = Sequence[int] | npt.NDArray[np.integer[Any]] | npt.NDArray[np.bool_]
 
 
-def _as_int64(values: npt.ArrayLike) -> IntArray:
-    return np.asarray(values, dtype=np.int64).reshape(-1)
-
-
-def _int64(values: npt.ArrayLike | None) -> IntArray | None:
-    return None if values is None else _as_int64(values)
+def _ints(values: Ints) -> list[int]:
+    # Python integers: the batches of a 10 ms poll hold about ten samples per topic, where a
+    # numpy call costs more than a pass over a list
+    return values.tolist() if isinstance(values, np.ndarray) else list(values)
 
 
 def _p99(values: np.ndarray) -> int:
@@ -111,18 +110,16 @@ class _Series:
             self._int_min = v
             self._min = min(self._min, v)
 
-    def add_many(self, values: IntArray) -> None:
-        """``add`` of every element of ``values`` (int64, 1-D) in order, in a few array calls."""
-        n = int(values.shape[0])
+    def add_many(self, values: list[int]) -> None:
+        """``add`` of every element of ``values`` in order."""
+        n = len(values)
         if n == 0:
             return
         self._ring.extend(values)
-        hi = int(values.max())
-        lo = int(values.min())
-        # int64 sum when it cannot wrap around, else exact in Python integers
-        total = int(values.sum()) if n * max(abs(hi), abs(lo)) < 2**63 else sum(values.tolist())
+        hi = max(values)
+        lo = min(values)
         self._n += n
-        self._sum += total
+        self._sum += sum(values)
         self._int_n += n
         if hi > self._int_max:
             self._int_max = hi
@@ -339,17 +336,17 @@ class StreamStats:
     def record_many(
         self,
         *,
-        t_ns: npt.ArrayLike | None = None,
-        sequence: npt.ArrayLike | None = None,
-        lateness_ns: npt.ArrayLike | None = None,
-        overrun: npt.ArrayLike | None = None,
-        compute_ns: npt.ArrayLike | None = None,
-        latency_ns: npt.ArrayLike | None = None,
+        t_ns: Ints | None = None,
+        sequence: Ints | None = None,
+        lateness_ns: Ints | None = None,
+        overrun: Ints | None = None,
+        compute_ns: Ints | None = None,
+        latency_ns: Ints | None = None,
     ) -> None:
         """Add a batch of samples, oldest first: the same as ``record`` of each in order.
 
-        Every argument is a 1-D array of one value per sample (all of the same length, at
-        least one given), or None when no sample of the batch carries that quantity. In
+        Every argument holds one value per sample (all of the same length, at least one
+        given), or is None when no sample of the batch carries that quantity. In
         ``lateness_ns``, ``compute_ns`` and ``latency_ns`` the value :data:`MISSING` stands
         for None of that one sample. ``t_ns`` None: every sample's time is the clock now
         (read once for the batch, as is the arrival time of all its samples). A sample
@@ -357,65 +354,66 @@ class StreamStats:
         before it is recorded, as in ``record``: the batch is split there.
 
         Args:
-            t_ns: sample times [ns], int64.
-            sequence: frame sequence numbers, int64.
-            lateness_ns: each sample's own lateness [ns] (int64, MISSING: from the period).
-            overrun: bool per sample.
-            compute_ns: compute time per sample [ns] (int64, MISSING: none).
-            latency_ns: loop latency per sample [ns] (int64, MISSING: none).
+            t_ns: sample times [ns].
+            sequence: frame sequence numbers.
+            lateness_ns: each sample's own lateness [ns] (MISSING: from the period).
+            overrun: truth value per sample.
+            compute_ns: compute time per sample [ns] (MISSING: none).
+            latency_ns: loop latency per sample [ns] (MISSING: none).
         """
-        t_in = _int64(t_ns)
-        seq = _int64(sequence)
-        late_in = _int64(lateness_ns)
-        comp = _int64(compute_ns)
-        lat = _int64(latency_ns)
-        over = None if overrun is None else np.asarray(overrun, dtype=np.bool_).reshape(-1)
-        given = [a for a in (t_in, seq, late_in, over, comp, lat) if a is not None]
+        t_in, seq, late_in, over, comp, lat = (
+            None if v is None else _ints(v)
+            for v in (t_ns, sequence, lateness_ns, overrun, compute_ns, latency_ns)
+        )
+        given = [v for v in (t_in, seq, late_in, over, comp, lat) if v is not None]
         if not given:
-            raise ValueError("record_many: no array given (the batch size is unknown)")
+            raise ValueError("record_many: no values given (the batch size is unknown)")
         n = len(given[0])
-        if any(len(a) != n for a in given):
-            raise ValueError(f"record_many: arrays of different lengths {[len(a) for a in given]}")
+        if any(len(v) != n for v in given):
+            raise ValueError(f"record_many: batches of different lengths {[len(v) for v in given]}")
         if n == 0:
             return
         arrival = self._clock()
-        t = np.full(n, arrival, dtype=np.int64) if t_in is None else t_in
-        # where a sample resets the stream: against the sample before it (or the stream's last)
-        restart = np.empty(n, dtype=np.bool_)
-        restart[1:] = t[1:] < t[:-1]
-        restart[0] = self._last_t is not None and int(t[0]) < self._last_t
+        t = [arrival] * n if t_in is None else t_in
+        last_t, last_seq = self._last_t, self._last_seq
+        ordered = (last_t is None or t[0] >= last_t) and all(map(le, t, t[1:]))
         if seq is not None:
-            restart[1:] |= seq[1:] <= seq[:-1]
-            if self._last_seq is not None and int(seq[0]) <= self._last_seq:
-                restart[0] = True
-        starts = np.flatnonzero(restart).tolist()
-        bounds = ([0] if not starts or starts[0] != 0 else []) + starts + [n]
-        for a, b in itertools.pairwise(bounds):
-            if restart[a]:
-                self.reset()
-            self._record_run(
-                t[a:b],
-                None if seq is None else seq[a:b],
-                None if late_in is None else late_in[a:b],
-                None if over is None else over[a:b],
-                None if comp is None else comp[a:b],
-                None if lat is None else lat[a:b],
-            )
-            self._last_arrival = arrival
+            ordered = ordered and (last_seq is None or seq[0] > last_seq)
+            ordered = ordered and all(map(lt, seq, seq[1:]))
+        if ordered:
+            self._record_run(t, seq, late_in, over, comp, lat)
+        else:  # split where a sample resets the stream (against the sample before it)
+            restart = [
+                (last_t is not None and t[0] < last_t)
+                or (seq is not None and last_seq is not None and seq[0] <= last_seq)
+            ] + [
+                t[i] < t[i - 1] or (seq is not None and seq[i] <= seq[i - 1])
+                for i in range(1, n)
+            ]
+            starts = [i for i, r in enumerate(restart) if r]
+            bounds = ([0] if starts[0] != 0 else []) + starts + [n]
+            for a, b in itertools.pairwise(bounds):
+                if restart[a]:
+                    self.reset()
+                self._record_run(
+                    t[a:b],
+                    *(None if v is None else v[a:b] for v in (seq, late_in, over, comp, lat)),
+                )
+        self._last_arrival = arrival
 
     def _record_run(
         self,
-        t: IntArray,
-        seq: IntArray | None,
-        lateness: IntArray | None,
-        overrun: BoolArray | None,
-        compute: IntArray | None,
-        latency: IntArray | None,
+        t: list[int],
+        seq: list[int] | None,
+        lateness: list[int] | None,
+        overrun: list[int] | None,
+        compute: list[int] | None,
+        latency: list[int] | None,
     ) -> None:
         """Samples that do not reset the stream (times non-decreasing, sequences increasing)."""
-        m = int(t.shape[0])
+        m = len(t)
         if seq is not None:
-            first, last = int(seq[0]), int(seq[-1])
+            first, last = seq[0], seq[-1]
             # sequences increase strictly here: the gaps add up to the span minus the samples
             gap = last - first - (m - 1)
             if self._last_seq is not None:
@@ -426,38 +424,38 @@ class StreamStats:
             if self._first_seq is None:
                 self._first_seq = first
 
-        late: IntArray | None = None
+        deadline = self.config.relative_deadline_ns
+        late: list[int | None]
         if self._last_t is not None:
-            periods = np.diff(t, prepend=np.int64(self._last_t))
-            self._periods.add_many(periods)
-            late = periods - self.config.relative_deadline_ns
-        elif m > 1:
-            periods = np.diff(t)
-            self._periods.add_many(periods)
-            late = np.empty(m, dtype=np.int64)
-            late[0] = MISSING
-            late[1:] = periods - self.config.relative_deadline_ns
-        if lateness is not None:
-            late = lateness if late is None else np.where(lateness != MISSING, lateness, late)
-        if late is not None:
-            known = late != MISSING
-            self._lateness.add_many(late if known.all() else late[known])
-            missed = late > 0  # MISSING is negative
-            if overrun is not None:
-                missed |= overrun
-            misses = int(np.count_nonzero(missed))
+            periods = list(map(sub, t, [self._last_t, *t[:-1]]))
+            late = [p - deadline for p in periods]
         else:
-            misses = 0 if overrun is None else int(np.count_nonzero(overrun))
+            periods = list(map(sub, t[1:], t[:-1]))
+            late = [None, *[p - deadline for p in periods]]
+        self._periods.add_many(periods)
+        if lateness is not None:
+            if MISSING in lateness:
+                late = [v if v != MISSING else p for v, p in zip(lateness, late, strict=True)]
+            else:
+                late = list(lateness)
+        known = [v for v in late if v is not None]
+        self._lateness.add_many(known)
+        if overrun is None:
+            misses = sum(v > 0 for v in known)
+        else:
+            misses = sum(
+                bool(o) or (v is not None and v > 0) for v, o in zip(late, overrun, strict=True)
+            )
         self._misses += misses
         self._int_misses += misses
         for series, values in ((self._compute, compute), (self._latency, latency)):
             if values is not None:
-                known = values != MISSING
-                series.add_many(values if known.all() else values[known])
+                series.add_many(values if MISSING not in values
+                                else [v for v in values if v != MISSING])
 
         self._samples += m
         self._int_samples += m
-        self._last_t = int(t[-1])
+        self._last_t = t[-1]
 
     def end_interval(self) -> None:
         """Close the current interval; the next ``summary("interval")`` starts from here."""
@@ -568,59 +566,50 @@ class LatencyMatcher:
     def batch(
         self,
         *,
-        state_sequence: npt.ArrayLike,
-        state_stamp_ns: npt.ArrayLike,
-        state_t_ns: npt.ArrayLike,
-        command_state_sequence: npt.ArrayLike,
-        command_stamp_ns: npt.ArrayLike,
-        command_t_ns: npt.ArrayLike,
-    ) -> IntArray:
+        state_sequence: Ints,
+        state_stamp_ns: Ints,
+        state_t_ns: Ints,
+        command_state_sequence: Ints,
+        command_stamp_ns: Ints,
+        command_t_ns: Ints,
+    ) -> list[int]:
         """States and commands of one batch, as ``state`` and ``command`` calls in the order of
         a stable sort by arrival time of the states followed by the commands (so a command sees
         every state that arrived before it or at the same time, and no later one).
 
-        Returns the latency of each command [ns] (int64), :data:`MISSING` where ``command``
-        returns None. Vectorised when every state has a sequence (> 0), every command names
-        one, the states of the batch have distinct slots and each kind arrives in time order;
-        otherwise the calls are made one by one.
+        Returns the latency of each command [ns], :data:`MISSING` where ``command`` returns
+        None. Short-cut when every state has a sequence (> 0), every command names one and
+        the states of the batch have distinct slots; otherwise the calls are made one by one.
         """
-        seq, stamp, t = (_as_int64(a) for a in (state_sequence, state_stamp_ns, state_t_ns))
+        seq, stamp, t = (_ints(v) for v in (state_sequence, state_stamp_ns, state_t_ns))
         cseq, cstamp, ct = (
-            _as_int64(a) for a in (command_state_sequence, command_stamp_ns, command_t_ns)
+            _ints(v) for v in (command_state_sequence, command_stamp_ns, command_t_ns)
         )
-        ns, nc = int(seq.shape[0]), int(cseq.shape[0])
-        if not (stamp.shape[0] == t.shape[0] == ns and cstamp.shape[0] == ct.shape[0] == nc):
-            raise ValueError("LatencyMatcher.batch: arrays of one kind differ in length")
+        ns, nc = len(seq), len(cseq)
+        if not (len(stamp) == len(t) == ns and len(cstamp) == len(ct) == nc):
+            raise ValueError("LatencyMatcher.batch: values of one kind differ in length")
         cap = int(self._seq.shape[0])
-        fast = (
-            (ns == 0 or (int(seq[0]) > 0 and bool(np.all(seq[1:] > seq[:-1]))
-                         and int(seq[-1]) - int(seq[0]) < cap and bool(np.all(t[1:] >= t[:-1]))))
-            and (nc == 0 or (bool(np.all(cseq > 0)) and bool(np.all(ct[1:] >= ct[:-1]))))
-        )
-        if not fast:
+        slot_of = {s % cap: i for i, s in enumerate(seq)}
+        if not (len(slot_of) == ns and (ns == 0 or min(seq) > 0) and (nc == 0 or min(cseq) > 0)):
             return self._batch_in_order(seq, stamp, t, cseq, cstamp, ct)
-        out = np.full(nc, MISSING, dtype=np.int64)
-        if nc:
-            slot = cseq % cap
-            occupant_seq = self._seq[slot]
-            occupant_t = self._t[slot]
-            if ns:
-                # the batch state that takes the command's slot (distinct slots: at most one),
-                # if it came before the command
-                s0 = int(seq[0])
-                candidate = s0 + (slot - s0 % cap) % cap
-                j = np.minimum(np.searchsorted(seq, candidate), ns - 1)
-                seen = np.searchsorted(t, ct, side="right")
-                take = (seq[j] == candidate) & (j < seen)
-                occupant_seq = np.where(take, seq[j], occupant_seq)
-                occupant_t = np.where(take, t[j], occupant_t)
-            hit = occupant_seq == cseq
-            out[hit] = ct[hit] - occupant_t[hit]
-            matched = int(np.count_nonzero(hit))
-            self.matched += matched
-            self.unmatched += nc - matched
+        out = []
+        matched = 0
+        for state_sequence_, t_ns in zip(cseq, ct, strict=True):
+            slot = state_sequence_ % cap
+            i = slot_of.get(slot)
+            if i is not None and t[i] <= t_ns:  # the batch's state in that slot came first
+                occupant, since = seq[i], t[i]
+            else:
+                occupant, since = int(self._seq[slot]), int(self._t[slot])
+            if occupant == state_sequence_:
+                out.append(t_ns - since)
+                matched += 1
+            else:
+                out.append(MISSING)
+        self.matched += matched
+        self.unmatched += nc - matched
         if ns:
-            slots = seq % cap
+            slots = list(slot_of)
             self._seq[slots] = seq
             self._stamp[slots] = stamp
             self._t[slots] = t
@@ -628,26 +617,23 @@ class LatencyMatcher:
 
     def _batch_in_order(
         self,
-        seq: IntArray,
-        stamp: IntArray,
-        t: IntArray,
-        cseq: IntArray,
-        cstamp: IntArray,
-        ct: IntArray,
-    ) -> IntArray:
-        out = np.full(cseq.shape[0], MISSING, dtype=np.int64)
+        seq: list[int],
+        stamp: list[int],
+        t: list[int],
+        cseq: list[int],
+        cstamp: list[int],
+        ct: list[int],
+    ) -> list[int]:
+        out = [MISSING] * len(cseq)
         events = sorted(
-            [(v, 0, i) for i, v in enumerate(t.tolist())]
-            + [(v, 1, i) for i, v in enumerate(ct.tolist())],
+            [(v, 0, i) for i, v in enumerate(t)] + [(v, 1, i) for i, v in enumerate(ct)],
             key=lambda e: e[0],
         )
         for _, kind, i in events:
             if kind == 0:
-                self.state(sequence=int(seq[i]), stamp_ns=int(stamp[i]), t_ns=int(t[i]))
+                self.state(sequence=seq[i], stamp_ns=stamp[i], t_ns=t[i])
             else:
-                latency = self.command(
-                    state_sequence=int(cseq[i]), stamp_ns=int(cstamp[i]), t_ns=int(ct[i])
-                )
+                latency = self.command(state_sequence=cseq[i], stamp_ns=cstamp[i], t_ns=ct[i])
                 if latency is not None:
                     out[i] = latency
         return out
@@ -683,30 +669,34 @@ class RealTimeFactor:
         self._sim.append(sim_ns)
         self._steady.append(steady_ns)
 
-    def record_many(self, *, sim_ns: npt.ArrayLike, steady_ns: npt.ArrayLike) -> None:
-        """``record`` of each pair of a batch, in order (int64 arrays of one length)."""
-        sim, steady = _as_int64(sim_ns), _as_int64(steady_ns)
-        n = int(sim.shape[0])
-        if steady.shape[0] != n:
-            raise ValueError("RealTimeFactor.record_many: arrays of different lengths")
+    def record_many(self, *, sim_ns: Ints, steady_ns: Ints) -> None:
+        """``record`` of each pair of a batch, in order."""
+        sim, steady = _ints(sim_ns), _ints(steady_ns)
+        n = len(sim)
+        if len(steady) != n:
+            raise ValueError("RealTimeFactor.record_many: batches of different lengths")
         if n == 0:
             return
-        back = np.empty(n, dtype=np.bool_)
-        back[1:] = (sim[1:] < sim[:-1]) | (steady[1:] < steady[:-1])
-        back[0] = self._last is not None and (
-            int(sim[0]) < self._last[0] or int(steady[0]) < self._last[1]
-        )
-        restarts = np.flatnonzero(back)
+        last = self._last
         start = 0
-        if restarts.size:
-            self.resets += int(restarts.size)
+        if not (
+            (last is None or (sim[0] >= last[0] and steady[0] >= last[1]))
+            and all(map(le, sim, sim[1:]))
+            and all(map(le, steady, steady[1:]))
+        ):
+            restarts = [
+                i for i in range(n)
+                if (i == 0 and last is not None and (sim[0] < last[0] or steady[0] < last[1]))
+                or (i > 0 and (sim[i] < sim[i - 1] or steady[i] < steady[i - 1]))
+            ]
+            self.resets += len(restarts)
             self._sim.clear()
             self._steady.clear()
-            start = int(restarts[-1])
             self._first = None
+            start = restarts[-1]
         if self._first is None:
-            self._first = (int(sim[start]), int(steady[start]))
-        self._last = (int(sim[-1]), int(steady[-1]))
+            self._first = (sim[start], steady[start])
+        self._last = (sim[-1], steady[-1])
         self._sim.extend(sim[start:])
         self._steady.extend(steady[start:])
 

@@ -45,23 +45,28 @@ def batch_sizes(rng: np.random.Generator, n: int, window: int) -> list[tuple[int
 
 def test_ring_extend_equals_appends() -> None:
     rng = np.random.default_rng(3)
-    for capacity in (1, 2, 7, 16):
-        ring, ref = RingBuffer(capacity), RingBuffer(capacity)
+    for capacity in (1, 2, 7, 16, 5000):  # 5000: batches collected beyond the pending limit
+        ring = RingBuffer(capacity)
         kept: deque[int] = deque(maxlen=capacity)
-        for _ in range(60):
-            values = rng.integers(-(2**62), 2**62, size=int(rng.integers(0, 3 * capacity + 2)))
-            ring.extend(values)
-            for v in values.tolist():
-                ref.append(v)
+        for _ in range(300):
+            op = rng.random()
+            if op < 0.45:
+                size = int(rng.integers(0, 3 * min(capacity, 2000) + 2))
+                values = rng.integers(-(2**62), 2**62, size=size)
+                ring.extend(values if rng.random() < 0.5 else values.tolist())
+                kept.extend(values.tolist())
+            elif op < 0.75:
+                v = int(rng.integers(-1000, 1000))
+                ring.append(v)
                 kept.append(v)
-            assert len(ring) == len(ref) == len(kept)
-            assert ring.last().tolist() == ref.last().tolist() == list(kept)
-            k = int(rng.integers(0, capacity + 2))
-            assert ring.last(k).tolist() == ref.last(k).tolist()
-            if rng.random() < 0.1:
+            elif op < 0.97:
+                k = int(rng.integers(0, capacity + 2))
+                assert ring.last(k).tolist() == list(kept)[len(kept) - min(k, len(kept)) :]
+            else:
                 ring.clear()
-                ref.clear()
                 kept.clear()
+            assert len(ring) == len(kept)
+        assert ring.last().tolist() == list(kept)
 
 
 @pytest.mark.parametrize("magnitude", [10**6, 2**62])  # 2**62: a batch sum beyond int64
@@ -70,7 +75,7 @@ def test_series_add_many_equals_add(magnitude: int) -> None:
     batch, loop = _Series(9), _Series(9)
     for step in range(80):
         values = rng.integers(-magnitude, magnitude, size=int(rng.integers(0, 25)))
-        batch.add_many(values.astype(np.int64))
+        batch.add_many(values.tolist())
         for v in values.tolist():
             loop.add(v)
         for scope in ("run", "interval"):
@@ -136,9 +141,12 @@ FIELD_SETS = [
 ]
 
 
+@pytest.mark.parametrize("kind", ["array", "list"])
 @pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("names", FIELD_SETS, ids="+".join)
-def test_record_many_equals_record_in_a_loop(seed: int, names: tuple[str, ...]) -> None:
+def test_record_many_equals_record_in_a_loop(
+    seed: int, names: tuple[str, ...], kind: str
+) -> None:
     rng = np.random.default_rng(seed)
     window = 16
     n = 3000
@@ -151,7 +159,8 @@ def test_record_many_equals_record_in_a_loop(seed: int, names: tuple[str, ...]) 
         step = int(rng.integers(-2 * MS, 20 * MS))  # the clock between batches
         clock_a.t += step
         clock_b.t += step
-        batch.record_many(**{k: v[a:b] for k, v in fields.items()})
+        batch.record_many(**{k: v[a:b] if kind == "array" else v[a:b].tolist()
+                             for k, v in fields.items()})
         record_loop(loop, fields, a, b)
         for scope in ("run", "interval"):
             assert batch.summary(scope) == loop.summary(scope), (scope, a, b)  # type: ignore[arg-type]
@@ -181,7 +190,7 @@ def test_record_many_rejects_unequal_or_no_arrays() -> None:
     stats = StreamStats(StreamConfig(name="s", nominal_period_ns=MS), clock=FakeClock())
     with pytest.raises(ValueError, match="different lengths"):
         stats.record_many(t_ns=[1, 2], sequence=[1])
-    with pytest.raises(ValueError, match="no array"):
+    with pytest.raises(ValueError, match="no values"):
         stats.record_many()
     stats.record_many(t_ns=np.empty(0, dtype=np.int64))
     assert stats.summary().samples == 0 and stats.age_ns() is None
@@ -255,7 +264,7 @@ def test_matcher_batch_equals_the_time_ordered_loop(
             command_stamp_ns=d["cstamp"][ca:cb], command_t_ns=d["ct"][ca:cb],
         )
         expected = match_loop(loop, d, (sa, sb), (ca, cb))
-        assert [None if v == MISSING else v for v in got.tolist()] == expected
+        assert [None if v == MISSING else v for v in got] == expected
         assert (batch.matched, batch.unmatched) == (loop.matched, loop.unmatched)
         for name in ("_seq", "_stamp", "_t"):
             np.testing.assert_array_equal(getattr(batch, name), getattr(loop, name))
@@ -269,7 +278,7 @@ def test_matcher_batch_command_before_its_state_is_unmatched() -> None:
     got = m.batch(state_sequence=[1, 2], state_stamp_ns=[1, 2], state_t_ns=[100, 200],
                   command_state_sequence=[1, 2, 2], command_stamp_ns=[0, 0, 0],
                   command_t_ns=[150, 199, 200])
-    assert got.tolist() == [50, MISSING, 0]  # a state and a command of the same time: state first
+    assert got == [50, MISSING, 0]  # a state and a command of the same time: state first
     assert (m.matched, m.unmatched) == (2, 1)
 
 
