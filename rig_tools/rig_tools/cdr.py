@@ -234,11 +234,12 @@ class LayoutReader:
         self._scalars = struct.Struct("<")
         self._scalar_slots: list[int] = []
         self._arrays: list[tuple[int, Field]] = []
-        self._fields: list[Field] = []
-        # bytes that fix the layout (length prefixes; string contents with check_strings):
-        # their offsets and their values in the current layout, for read_many
-        self._fixed_at = np.empty(0, dtype=np.intp)
-        self._fixed = np.empty(0, dtype=np.uint8)
+        # read_many: one struct over a whole sample of the current layout, which column holds
+        # each path, and the columns that must hold these values (length prefixes; strings
+        # with check_strings) for a sample to have this layout
+        self._rows = struct.Struct("<")
+        self._columns: list[int] = []
+        self._fixed_columns: list[tuple[int, object]] = []
 
     def _relayout(self, data: bytes) -> None:
         from rclpy.serialization import deserialize_message
@@ -263,13 +264,34 @@ class LayoutReader:
         self._strings = (
             [(a, b, bytes(data[a:b])) for a, b in builder.strings] if self.check_strings else []
         )
-        self._fields = fields
-        fixed = [range(o, o + 4) for o in builder.lengths]
-        fixed += [range(a, b) for a, b, _ in self._strings]
-        self._fixed_at = np.array([i for r in fixed for i in r], dtype=np.intp)
-        self._fixed = np.frombuffer(data, np.uint8)[self._fixed_at].copy()
+        self._rows_of(builder, fields, data)
         self.message = msg
         self.relayouts += 1
+
+    def _rows_of(self, builder: _Builder, fields: list[Field], data: bytes) -> None:
+        items: dict[int, tuple[str, int]] = {}  # offset -> (struct code, size)
+        for f in fields:
+            if f.scalar:
+                items[f.offset] = (_STRUCT_CODES[f.dtype], np.dtype(f.dtype).itemsize)
+        for offset in builder.lengths:
+            items[offset] = ("I", 4)
+        for a, b, _ in self._strings:
+            items[a] = (f"{b - a}s", b - a)
+        fmt, pos = ["<"], 0
+        column = {}
+        for k, offset in enumerate(sorted(items)):
+            code, size = items[offset]
+            if offset > pos:
+                fmt.append(f"{offset - pos}x")
+            fmt.append(code)
+            pos = offset + size
+            column[offset] = k
+        fmt.append(f"{len(data) - pos}x")
+        self._rows = struct.Struct("".join(fmt))
+        self._columns = [column[f.offset] if f.scalar else -1 for f in fields]
+        row = self._rows.unpack(data)
+        fixed = [*builder.lengths, *(a for a, _, _ in self._strings)]
+        self._fixed_columns = [(column[o], row[column[o]]) for o in fixed]
 
     def _same_layout(self, data: bytes) -> bool:
         if len(data) != self._size or self._prefixes.unpack_from(data) != self._prefix_values:
@@ -288,18 +310,16 @@ class LayoutReader:
             out[slot] = np.frombuffer(data, dtype=f.dtype, count=f.count, offset=f.offset)
         return out
 
-    def read_many(self, samples: Sequence[bytes]) -> list[np.ndarray]:
-        """The requested paths (scalars only) of many samples: one array per path, of the
-        field's dtype, one element per sample in order; the values ``read`` gives for each.
+    def read_many(self, samples: Sequence[bytes]) -> list[list[Any]]:
+        """The requested paths (scalars only) of many samples: one list per path, one value
+        per sample in order, the values ``read`` gives for each.
 
-        The samples of the layout of the first one are read together (their bytes joined,
-        each field read at its offset with one stride); a sample of another layout is read
-        alone, as by ``read`` (which lays it out anew).
+        When every sample has the layout of the first one, their joined bytes are unpacked
+        by one precompiled ``struct`` over a whole sample; otherwise each is read by ``read``.
         """
         n = len(samples)
         if n == 0:
-            dtypes = [f.dtype for f in self._fields] or ["<i8"] * len(self.paths)  # no layout yet
-            return [np.empty(0, dtype=d) for d in dtypes]
+            return [[] for _ in self.paths]
         if not self._same_layout(samples[0]):
             self._relayout(samples[0])
         if self._arrays:
@@ -307,31 +327,13 @@ class LayoutReader:
                 f"{self.msg_type.__name__}: read_many reads scalars only, not "
                 f"{[self.paths[slot] for slot, _ in self._arrays]}"
             )
-        size, fields = self._size, self._fields
-        same = [i for i, d in enumerate(samples) if len(d) == size]
-        joined = b"".join(samples) if len(same) == n else b"".join(samples[i] for i in same)
-        rows = np.frombuffer(joined, np.uint8).reshape(len(same), size)
-        if self._fixed_at.size:
-            fits = (rows[:, self._fixed_at] == self._fixed).all(axis=1)
-        else:
-            fits = np.ones(len(same), dtype=np.bool_)
-        columns = [
-            np.ndarray((len(same),), dtype=f.dtype, buffer=joined, offset=f.offset,
-                       strides=(size,))
-            for f in fields
-        ]
-        if len(same) == n and bool(fits.all()):
-            return [c.copy() for c in columns]
-        out = [np.empty(n, dtype=f.dtype) for f in fields]
-        at = np.asarray(same, dtype=np.intp)
-        for column, values in zip(out, columns, strict=True):
-            column[at[fits]] = values[fits]
-        fast = set(at[fits].tolist())
-        for i in range(n):  # the others one by one (each may change the layout)
-            if i not in fast:
-                for column, value in zip(out, self.read(samples[i]), strict=True):
-                    column[i] = value
-        return out
+        size = self._size
+        if all(len(d) == size for d in samples):
+            columns = list(zip(*self._rows.iter_unpack(b"".join(samples)), strict=True))
+            if all(columns[c].count(value) == n for c, value in self._fixed_columns):
+                return [list(columns[c]) for c in self._columns]
+        rows = [self.read(d) for d in samples]  # layouts differ: one by one
+        return [list(column) for column in zip(*rows, strict=True)]
 
 
 _STRUCT_CODES = {

@@ -106,10 +106,10 @@ def test_read_many_equals_read_of_each(check_strings: bool) -> None:
         got = batch.read_many(samples[a:b])
         expected = [loop.read(d) for d in samples[a:b]]
         for slot, column in enumerate(got):
-            assert column.dtype == np.dtype(["<u4", "<i4"][slot])
-            assert column.tolist() == [row[slot] for row in expected]
+            assert column == [row[slot] for row in expected]
         a = b
     assert batch.relayouts > 10  # the shapes changed within batches
+    assert len(batch.read_many(samples[:1] * 50)[0]) == 50
 
 
 def test_read_many_of_the_stream_messages() -> None:
@@ -120,7 +120,7 @@ def test_read_many_of_the_stream_messages() -> None:
     reader = cdr.LayoutReader(StepTiming, fields)
     got = reader.read_many([serialize_message(m) for m in timings])
     for path, column in zip(fields, got, strict=True):
-        assert column.tolist() == [int(getattr(m, path)) for m in timings], path
+        assert column == [int(getattr(m, path)) for m in timings], path
     assert reader.relayouts == 1
     cmds = [BrakeCommand(state_sequence=k, compute_time_ns=3 * k, torque=[1.0, 2.0])
             for k in range(5)]
@@ -128,8 +128,8 @@ def test_read_many_of_the_stream_messages() -> None:
         cmd.header.frame_id = "x" * (len(cmds) % 3)
     sequence, compute = cdr.LayoutReader(BrakeCommand, ["state_sequence", "compute_time_ns"]
                                          ).read_many([serialize_message(m) for m in cmds])
-    assert sequence.tolist() == list(range(5)) and compute.tolist() == [0, 3, 6, 9, 12]
-    assert [c.size for c in reader.read_many([])] == [0] * len(fields)
+    assert sequence == list(range(5)) and compute == [0, 3, 6, 9, 12]
+    assert reader.read_many([]) == [[]] * len(fields)
     with pytest.raises(cdr.CdrLayoutError, match=r"scalars only, not \['torque'\]"):
         cdr.LayoutReader(BrakeCommand, ["torque"]).read_many([serialize_message(cmds[0])])
 
@@ -149,4 +149,4 @@ def test_read_many_tells_layouts_of_one_length_apart() -> None:
                for d in samples}
     assert len(offsets) == 2
     sequence, healthy = cdr.LayoutReader(RigState, ["sequence", "healthy"]).read_many(samples)
-    assert list(zip(sequence.tolist(), healthy.tolist(), strict=True)) == expected
+    assert list(zip(sequence, healthy, strict=True)) == expected
