@@ -38,6 +38,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 
 from rig_core.timing import (
+    MISSING,
     LatencyMatcher,
     Level,
     RealTimeFactor,
@@ -49,7 +50,7 @@ from rig_core.timing import (
     evaluate_rtf,
 )
 from rig_msgs.msg import BrakeCommand, RigState, StepTiming
-from rig_tools import cdr, contract, diagnostics
+from rig_tools import contract, diagnostics
 from rig_tools.cdr import LayoutReader
 from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
@@ -66,6 +67,10 @@ SIM_FRAME = "sim_frame"
 CONTROLLER = "controller"
 RTF = "real_time_factor"
 MS = 1_000_000
+
+
+def _stamp_ns(sec: int, nanosec: int) -> int:
+    return sec * 1_000_000_000 + nanosec
 
 
 def _ms(ns: float | None) -> float | str:
@@ -190,17 +195,22 @@ class TimingMonitor(Node):
         # The 1 kHz streams are taken in batches from a node no executor spins (rig_tools.raw_io):
         # one wake-up per poll instead of one per sample.
         self._io = RawIo(self)
-        self._inputs: list[tuple[RawReader, Any]] = [
-            (self._io.reader(StepTiming, contract.STEP_TIMING, qos), self._on_timing),
-            (self._io.reader(RigState, contract.RIG_STATE, qos), self._on_state),
-            (self._io.reader(JointState, contract.JOINT_STATES, qos), self._on_joints),
-            (self._io.reader(BrakeCommand, contract.BRAKE_COMMAND, qos), self._on_command),
+        # in this order in poll()
+        self._readers: list[RawReader] = [
+            self._io.reader(StepTiming, contract.STEP_TIMING, qos),
+            self._io.reader(RigState, contract.RIG_STATE, qos),
+            self._io.reader(JointState, contract.JOINT_STATES, qos),
+            self._io.reader(BrakeCommand, contract.BRAKE_COMMAND, qos),
         ]
         self._timing_fields = LayoutReader(StepTiming, [
             "sequence", "frame_start_ns", "deadline_ns", "lateness_ns", "overrun", "total_ns",
         ])
-        self._state_fields = LayoutReader(RigState, ["sequence"])
-        self._command_fields = LayoutReader(BrakeCommand, ["state_sequence", "compute_time_ns"])
+        stamp = ["header.stamp.sec", "header.stamp.nanosec"]
+        self._state_fields = LayoutReader(RigState, [*stamp, "sequence"])
+        self._joint_fields = LayoutReader(JointState, stamp)
+        self._command_fields = LayoutReader(
+            BrakeCommand, [*stamp, "state_sequence", "compute_time_ns"]
+        )
         self.create_timer(poll_period, self.poll)
         self.create_timer(check_period, self._check)
 
@@ -217,50 +227,70 @@ class TimingMonitor(Node):
 
     # --- inputs -----------------------------------------------------------------------------
     def poll(self) -> None:
-        """Take every sample received since the last poll and record them in arrival order."""
-        to_steady = self._steady() - time.time_ns()  # receive stamps are system-clock times
-        batch = [
-            (received + to_steady, handler, data)
-            for reader, handler in self._inputs
-            for data, received in reader.take()
-        ]
-        batch.sort(key=lambda item: item[0])  # a command after the state it answers
-        for t_ns, handler, data in batch:
-            handler(data, t_ns)
+        """Take every sample received since the last poll and record each topic's batch.
 
-    def _on_timing(self, data: bytes, t_ns: int) -> None:
-        seq, frame_start, deadline, lateness, overrun, total = self._timing_fields.read(data)
-        self.streams[contract.STEP_TIMING].record(t_ns=t_ns, sequence=seq)
-        self.streams[SIM_FRAME].record(
+        Each stream is fed by one topic, in that topic's receive order; the one interaction
+        between topics, a command matched to the state it answers, sees the states received
+        before it or at the same time (``LatencyMatcher.batch``), as when the samples of all
+        topics were handled one by one in receive order.
+        """
+        to_steady = self._steady() - time.time_ns()  # receive stamps are system-clock times
+        batches: list[tuple[list[bytes], list[int]]] = []
+        for reader in self._readers:
+            taken = list(reader.take())
+            batches.append(([d for d, _ in taken], [r + to_steady for _, r in taken]))
+        (timing, timing_t), (states, state_t), (joints, joint_t), (commands, command_t) = batches
+        if timing:
+            self._on_timing(timing, timing_t)
+        if joints:
+            self._on_joints(joints, joint_t)
+        state_seq: list[int] = []
+        state_stamp: list[int] = []
+        if states:
+            state_seq, state_stamp = self._on_states(states, state_t)
+        if not (states or commands):
+            return
+        command_seq: list[int] = []
+        command_stamp: list[int] = []
+        if commands:
+            sec, nanosec, command_seq, compute_ns = self._command_fields.read_many(commands)
+            command_stamp = list(map(_stamp_ns, sec, nanosec))
+        latency = self.matcher.batch(
+            state_sequence=state_seq, state_stamp_ns=state_stamp, state_t_ns=state_t,
+            command_state_sequence=command_seq, command_stamp_ns=command_stamp,
+            command_t_ns=command_t,
+        )
+        if commands:
+            deadline = self.controller_deadline_ns
+            lateness = [MISSING if v == MISSING else v - deadline for v in latency]
+            self.streams[CONTROLLER].record_many(
+                t_ns=command_t, compute_ns=compute_ns, latency_ns=latency, lateness_ns=lateness
+            )
+
+    def _on_timing(self, data: list[bytes], t_ns: list[int]) -> None:
+        seq, frame_start, deadline, lateness, overrun, total = self._timing_fields.read_many(data)
+        self.streams[contract.STEP_TIMING].record_many(t_ns=t_ns, sequence=seq)
+        self.streams[SIM_FRAME].record_many(
             t_ns=frame_start,
             sequence=seq,
-            lateness_ns=lateness if deadline != 0 else None,  # 0: the frame was not paced
-            overrun=bool(overrun),
+            # deadline 0: the frame was not paced
+            lateness_ns=[v if d != 0 else MISSING for v, d in zip(lateness, deadline, strict=True)],
+            overrun=overrun,
             compute_ns=total,
         )
 
-    def _on_state(self, data: bytes, t_ns: int) -> None:
-        stamp = cdr.stamp_ns(data)
-        (seq,) = self._state_fields.read(data)
-        self.streams[contract.RIG_STATE].record(t_ns=t_ns, sequence=seq)
-        self.matcher.state(sequence=seq, stamp_ns=stamp, t_ns=t_ns)
-        self.rtf.record(sim_ns=stamp, steady_ns=t_ns)
+    def _on_states(self, data: list[bytes], t_ns: list[int]) -> tuple[list[int], list[int]]:
+        sec, nanosec, seq = self._state_fields.read_many(data)
+        stamp = list(map(_stamp_ns, sec, nanosec))
+        self.streams[contract.RIG_STATE].record_many(t_ns=t_ns, sequence=seq)
+        self.rtf.record_many(sim_ns=stamp, steady_ns=t_ns)
+        return seq, stamp
 
-    def _on_joints(self, data: bytes, t_ns: int) -> None:
-        frame = round(cdr.stamp_ns(data) / self.frame_ns)
-        self.streams[contract.JOINT_STATES].record(t_ns=t_ns, sequence=frame)
-
-    def _on_command(self, data: bytes, t_ns: int) -> None:
-        state_sequence, compute_ns = self._command_fields.read(data)
-        latency = self.matcher.command(
-            state_sequence=state_sequence, stamp_ns=cdr.stamp_ns(data), t_ns=t_ns
-        )
-        self.streams[CONTROLLER].record(
-            t_ns=t_ns,
-            compute_ns=compute_ns,
-            latency_ns=latency,
-            lateness_ns=None if latency is None else latency - self.controller_deadline_ns,
-        )
+    def _on_joints(self, data: list[bytes], t_ns: list[int]) -> None:
+        sec, nanosec = self._joint_fields.read_many(data)
+        frame = self.frame_ns
+        frames = [round(_stamp_ns(s, ns) / frame) for s, ns in zip(sec, nanosec, strict=True)]
+        self.streams[contract.JOINT_STATES].record_many(t_ns=t_ns, sequence=frames)
 
     # --- grading and reporting --------------------------------------------------------------
     def grade(self, scope: str = "interval") -> dict[str, tuple[Level, str, StreamSummary | None]]:

@@ -1,0 +1,183 @@
+"""The timing monitor's batched poll against the per-sample reference it replaced.
+
+The reference decodes every sample with rclpy and feeds ``rig_core.timing`` one sample at a
+time, all topics merged in receive order (as the monitor did before it read batches); the
+monitor's readers are stand-ins that hand out the same serialized samples, a poll at a time.
+"""
+
+from __future__ import annotations
+
+import types
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from rig_core.timing import LatencyMatcher, RealTimeFactor, StreamStats
+from rig_msgs.msg import BrakeCommand, RigState, StepTiming
+from rig_tools import contract, timing_monitor
+
+MS = 1_000_000
+TOPICS = (StepTiming, RigState, JointState, BrakeCommand)  # the monitor's reader order
+
+
+class Feed:
+    def __init__(self) -> None:
+        self.queue: list[tuple[bytes, int]] = []
+
+    def take(self) -> Iterator[tuple[bytes, int]]:
+        queue, self.queue = self.queue, []
+        yield from queue
+
+
+def stamp(msg: Any, ns: int) -> None:
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+
+
+def run_samples(n: int, seed: int) -> list[list[tuple[bytes, int]]]:
+    """Per topic, (bytes, receive time) in receive order: a 1 kHz run with a restart of the
+    plant, lost frames, unpaced frames, a change of the joint names, commands that arrive before
+    their state or at the same time, name no state (matched by stamp) or an unknown one."""
+    rng = np.random.default_rng(seed)
+    out: list[list[tuple[bytes, int]]] = [[], [], [], []]
+    t = 10**12
+    seq = 0
+    names = ["front_wheelset", "rear_wheelset"]
+    for k in range(n):
+        if k == n // 2:
+            seq = 0  # the plant restarts: sequences and stamps start again
+        seq += 1 if rng.random() > 0.03 else 3
+        t += int(rng.integers(700_000, 1_300_000))
+        sim = seq * MS
+        if k == n // 3:
+            names = ["a", "b", "c"]
+        state = RigState(sequence=seq, friction_set="rig_wet", healthy=True)
+        state.header.frame_id = "rig"
+        stamp(state, sim)
+        t_state = t + int(rng.integers(0, 30_000))
+        out[1].append((serialize_message(state), t_state))
+        js = JointState(name=names, velocity=[0.0] * len(names))
+        stamp(js, sim + int(rng.integers(-400_000, 400_000)))
+        out[2].append((serialize_message(js), t + int(rng.integers(0, 30_000))))
+        paced = rng.random() > 0.1
+        timing = StepTiming(
+            sequence=seq, frame_start_ns=t - 200_000,
+            deadline_ns=t + MS if paced else 0,
+            lateness_ns=int(rng.integers(-900_000, 200_000)), overrun=bool(rng.random() < 0.05),
+            total_ns=int(rng.integers(100_000, 1_100_000)),
+        )
+        stamp(timing, sim)
+        out[0].append((serialize_message(timing), t + int(rng.integers(0, 30_000))))
+        if rng.random() < 0.9:
+            kind = rng.random()
+            answered = 0 if kind < 0.1 else seq + 5 if kind < 0.15 else seq
+            cmd = BrakeCommand(state_sequence=answered, compute_time_ns=int(rng.integers(1, 10**6)))
+            stamp(cmd, sim)
+            delay = int(rng.choice([-50_000, 0, 200_000, 300_000, 2_000_000]))
+            out[3].append((serialize_message(cmd), t_state + delay))
+    for topic in out:  # receive stamps never decrease along a reader (raw_io)
+        for i in range(1, len(topic)):
+            if topic[i][1] < topic[i - 1][1]:
+                topic[i] = (topic[i][0], topic[i - 1][1])
+    return out
+
+
+class Reference:
+    """The per-sample monitor: rclpy decodes, one record per sample, topics in receive order."""
+
+    def __init__(self, node: timing_monitor.TimingMonitor, clock: Any) -> None:
+        cfg = {name: s.config for name, s in node.streams.items()}
+        self.streams = {name: StreamStats(c, clock=clock) for name, c in cfg.items()}
+        self.matcher = LatencyMatcher(capacity=node.matcher._seq.shape[0])
+        self.rtf = RealTimeFactor(window=node.rtf._sim.capacity)
+        self.frame_ns = node.frame_ns
+        self.deadline = node.controller_deadline_ns
+
+    def feed(self, batch: list[list[tuple[bytes, int]]]) -> None:
+        merged = [(t, k, data) for k, topic in enumerate(batch) for data, t in topic]
+        merged.sort(key=lambda e: e[0])
+        s = self.streams
+        for t, k, data in merged:
+            msg = deserialize_message(data, TOPICS[k])
+            st = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if k == 0:
+                s[contract.STEP_TIMING].record(t_ns=t, sequence=msg.sequence)
+                s[timing_monitor.SIM_FRAME].record(
+                    t_ns=msg.frame_start_ns, sequence=msg.sequence,
+                    lateness_ns=msg.lateness_ns if msg.deadline_ns != 0 else None,
+                    overrun=msg.overrun, compute_ns=msg.total_ns,
+                )
+            elif k == 1:
+                s[contract.RIG_STATE].record(t_ns=t, sequence=msg.sequence)
+                self.matcher.state(sequence=msg.sequence, stamp_ns=st, t_ns=t)
+                self.rtf.record(sim_ns=st, steady_ns=t)
+            elif k == 2:
+                s[contract.JOINT_STATES].record(t_ns=t, sequence=round(st / self.frame_ns))
+            else:
+                latency = self.matcher.command(state_sequence=msg.state_sequence, stamp_ns=st,
+                                               t_ns=t)
+                s[timing_monitor.CONTROLLER].record(
+                    t_ns=t, compute_ns=msg.compute_time_ns, latency_ns=latency,
+                    lateness_ns=None if latency is None else latency - self.deadline,
+                )
+
+
+@pytest.mark.parametrize("frames_per_poll", [1, 10, 150])
+def test_batched_poll_equals_the_per_sample_reference(
+    frames_per_poll: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    now = [0]
+
+    def clock() -> int:
+        return now[0]
+
+    # steady - system clock = 0: the monitor's arrival times are the receive stamps as given
+    monkeypatch.setattr(timing_monitor, "time", types.SimpleNamespace(time_ns=clock))
+    samples = run_samples(1500, seed=frames_per_poll)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = timing_monitor.TimingMonitor(context=context, clock=clock)
+        feeds = [Feed() for _ in TOPICS]
+        for reader, feed in zip(node._readers, feeds, strict=True):
+            reader.take = feed.take  # type: ignore[method-assign]
+        reference = Reference(node, clock)
+        index = [0, 0, 0, 0]
+        end = samples[1][0][1]
+        polls = 0
+        while any(i < len(topic) for i, topic in zip(index, samples, strict=True)):
+            end += frames_per_poll * MS
+            batch: list[list[tuple[bytes, int]]] = []
+            for k, topic in enumerate(samples):
+                j = index[k]
+                while j < len(topic) and topic[j][1] <= end:
+                    j += 1
+                batch.append(topic[index[k]:j])
+                feeds[k].queue = list(topic[index[k]:j])
+                index[k] = j
+            now[0] = end + 1000
+            node.poll()
+            reference.feed(batch)
+            polls += 1
+            for name, stats in node.streams.items():
+                for scope in ("run", "interval"):
+                    assert stats.summary(scope) == reference.streams[name].summary(scope), name  # type: ignore[arg-type]
+            assert (node.rtf.run(), node.rtf.recent(), node.rtf.resets) == (
+                reference.rtf.run(), reference.rtf.recent(), reference.rtf.resets)
+            assert (node.matcher.matched, node.matcher.unmatched) == (
+                reference.matcher.matched, reference.matcher.unmatched)
+            if polls % 7 == 0:
+                for stats in (*node.streams.values(), *reference.streams.values()):
+                    stats.end_interval()
+        run = node.streams[timing_monitor.CONTROLLER].summary("run")
+        assert run.latency_max_ns is not None and reference.matcher.unmatched > 10
+        assert node.streams[contract.RIG_STATE].resets == 1
+        assert node.streams[timing_monitor.SIM_FRAME].summary("run").samples_lost > 0
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
