@@ -293,11 +293,15 @@ class TimingMonitor(Node):
         self.streams[contract.JOINT_STATES].record_many(t_ns=t_ns, sequence=frames)
 
     # --- grading and reporting --------------------------------------------------------------
-    def grade(self, scope: str = "interval") -> dict[str, tuple[Level, str, StreamSummary | None]]:
-        """Level, reason and summary per stream (``real_time_factor`` has no summary)."""
+    def grade(
+        self, scope: str = "interval", *, window_figures: bool = True
+    ) -> dict[str, tuple[Level, str, StreamSummary | None]]:
+        """Level, reason and summary per stream (``real_time_factor`` has no summary);
+        ``window_figures`` False: summaries without the figures over the ring (the levels do
+        not depend on them)."""
         out: dict[str, tuple[Level, str, StreamSummary | None]] = {}
         for name, stats in self.streams.items():
-            summary = stats.summary(scope)  # type: ignore[arg-type]
+            summary = stats.summary(scope, window_figures=window_figures)  # type: ignore[arg-type]
             level, reason = evaluate(summary, self.thresholds)
             out[name] = (level, reason, summary)
         rtf = self.rtf.recent()
@@ -340,14 +344,14 @@ class TimingMonitor(Node):
     def _check(self) -> None:
         self.poll()
         now = self._steady()
-        grades = self.grade("interval")
+        levels = self.grade("interval", window_figures=False)  # the levels alone are cheap
         due = now - self._last_report >= int(self.report_period * 1e9)
         worse = any(
             int(level) > self.published_levels.get(name, int(Level.OK))
-            for name, (level, _, _) in grades.items()
+            for name, (level, _, _) in levels.items()
         )
         if due or worse:
-            self.publish_report(grades, end_interval=due)
+            self.publish_report(self.grade("interval"), end_interval=due)
 
     def publish_report(
         self,

@@ -171,6 +171,9 @@ def test_batched_poll_equals_the_per_sample_reference(
                 reference.rtf.run(), reference.rtf.recent(), reference.rtf.resets)
             assert (node.matcher.matched, node.matcher.unmatched) == (
                 reference.matcher.matched, reference.matcher.unmatched)
+            quick = node.grade("interval", window_figures=False)
+            full = node.grade("interval")
+            assert {k: v[:2] for k, v in quick.items()} == {k: v[:2] for k, v in full.items()}
             if polls % 7 == 0:
                 for stats in (*node.streams.values(), *reference.streams.values()):
                     stats.end_interval()
@@ -178,6 +181,8 @@ def test_batched_poll_equals_the_per_sample_reference(
         assert run.latency_max_ns is not None and reference.matcher.unmatched > 10
         assert node.streams[contract.RIG_STATE].resets == 1
         assert node.streams[timing_monitor.SIM_FRAME].summary("run").samples_lost > 0
+        node._check()  # a report is due (the clock is far past the first report time)
+        assert node.level_counts and node._last_report == now[0]
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)

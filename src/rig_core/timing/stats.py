@@ -132,6 +132,14 @@ class _Series:
     def count(self) -> int:
         return self._n
 
+    def extremes(self, scope: Scope) -> SeriesStats:
+        """``stats`` without the figures over the ring (mean, std, p99 left 0): O(1)."""
+        n, hi, lo = (self._n, self._max, self._min) if scope == "run" else (
+            self._int_n, self._int_max, self._int_min)
+        if n == 0:
+            return _EMPTY
+        return SeriesStats(n=n, mean=0.0, std=0.0, p99=0, max=hi, min=lo)
+
     def stats(self, scope: Scope) -> SeriesStats:
         if scope == "run":
             if self._n == 0:
@@ -471,26 +479,36 @@ class StreamStats:
             return None
         return self._clock() - self._last_arrival
 
-    def summary(self, scope: Scope = "run") -> StreamSummary:
+    def summary(self, scope: Scope = "run", *, window_figures: bool = True) -> StreamSummary:
+        """The figures of ``scope``.
+
+        Args:
+            scope: ``"run"`` or ``"interval"``.
+            window_figures: False leaves out (None) what is computed over the ring of newest
+                samples: the means, percentiles and the jitter; the rest (counts, maxima,
+                minima, what ``evaluate`` grades) is the same, at a small fraction of the cost.
+        """
         run = scope == "run"
         samples = self._samples if run else self._int_samples
         misses = self._misses if run else self._int_misses
         lost = self._lost if run else self._int_lost
-        periods = self._periods.stats(scope)
-        lateness = self._lateness.stats(scope)
-        compute = self._compute.stats(scope)
-        latency = self._latency.stats(scope)
+        stats = _Series.stats if window_figures else _Series.extremes
+        periods = stats(self._periods, scope)
+        lateness = stats(self._lateness, scope)
+        compute = _Series.extremes(self._compute, scope)  # its window figures are not reported
+        latency = stats(self._latency, scope)
         judged = lateness.n if lateness.n else samples
         budget = self.config.compute_budget_ns
+        full = window_figures
         return StreamSummary(
             name=self.config.name,
             scope=scope,
             samples=samples,
-            period_mean_ns=periods.mean if periods.n else None,
-            period_p99_ns=periods.p99 if periods.n else None,
+            period_mean_ns=periods.mean if periods.n and full else None,
+            period_p99_ns=periods.p99 if periods.n and full else None,
             period_max_ns=periods.max if periods.n else None,
-            jitter_ns=periods.std if periods.n else None,
-            lateness_p99_ns=lateness.p99 if lateness.n else None,
+            jitter_ns=periods.std if periods.n and full else None,
+            lateness_p99_ns=lateness.p99 if lateness.n and full else None,
             lateness_max_ns=lateness.max if lateness.n else None,
             deadline_misses=misses,
             deadline_miss_percent=100.0 * misses / judged if judged else 0.0,
@@ -498,8 +516,8 @@ class StreamStats:
             compute_max_ns=compute.max if compute.n else None,
             samples_lost=lost,
             lost_percent=100.0 * lost / (lost + samples) if lost + samples else 0.0,
-            latency_mean_ns=latency.mean if latency.n else None,
-            latency_p99_ns=latency.p99 if latency.n else None,
+            latency_mean_ns=latency.mean if latency.n and full else None,
+            latency_p99_ns=latency.p99 if latency.n and full else None,
             latency_max_ns=latency.max if latency.n else None,
             age_ns=self.age_ns(),
             resets=self.resets,

@@ -6,6 +6,7 @@ batches longer than the ring window; every figure and every kept sample must be 
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from typing import Any
 
@@ -19,6 +20,8 @@ from rig_core.timing import (
     RingBuffer,
     StreamConfig,
     StreamStats,
+    Thresholds,
+    evaluate,
 )
 from rig_core.timing.stats import _Series
 
@@ -302,3 +305,30 @@ def test_rtf_record_many_equals_record(window: int) -> None:
         assert batch._steady.last().tolist() == loop._steady.last().tolist()
         assert (batch._first, batch._last) == (loop._first, loop._last)
     assert loop.resets > 3
+
+
+WINDOW_FIGURES = ("period_mean_ns", "period_p99_ns", "jitter_ns", "lateness_p99_ns",
+                  "latency_mean_ns", "latency_p99_ns")
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_summary_without_window_figures_grades_the_same(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    fields = random_stream(rng, 4000)
+    clock = FakeClock(10**12)
+    stats = StreamStats(StreamConfig(name="s", nominal_period_ns=MS, window=64), clock=clock)
+    thresholds = Thresholds(period_warn_ns=3 * MS, latency_warn_ns=2 * MS,
+                            reserve_warn_ns=200_000)
+    levels = set()
+    for a, b in batch_sizes(rng, 4000, 64):
+        stats.record_many(**{k: v[a:b] for k, v in fields.items()})
+        clock.t += int(rng.integers(0, 3 * MS))
+        for scope in ("run", "interval"):
+            full = stats.summary(scope)  # type: ignore[arg-type]
+            quick = stats.summary(scope, window_figures=False)  # type: ignore[arg-type]
+            assert quick == dataclasses.replace(full, **dict.fromkeys(WINDOW_FIGURES))
+            assert evaluate(quick, thresholds) == evaluate(full, thresholds)
+            levels.add(evaluate(full, thresholds)[0])
+        if rng.random() < 0.3:
+            stats.end_interval()
+    assert len(levels) >= 2  # the grades were not all the same
