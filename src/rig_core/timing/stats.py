@@ -49,6 +49,9 @@ Ints = Sequence[int] | npt.NDArray[np.integer[Any]] | npt.NDArray[np.bool_]
 def _ints(values: Ints) -> list[int]:
     # Python integers: the batches of a 10 ms poll hold about ten samples per topic, where a
     # numpy call costs more than a pass over a list
+    # (a list is used as it is: the batch forms never change their inputs)
+    if isinstance(values, list):
+        return values
     return values.tolist() if isinstance(values, np.ndarray) else list(values)
 
 
