@@ -8,7 +8,8 @@ timing_monitor:
     report_period_s: 1.0          # /diagnostics and /rig/timing_summary period
     check_period_s: 0.1           # level checks between reports (a worse level is published at once)
     expect_real_time: true        # false in fast/lockstep runs: the real-time factor is not graded
-    history_depth: 1000           # reader history per topic
+    history_depth: 5000           # reader history per topic (holds a poll's batch up to 100 kHz)
+    poll_period_s: 0.05           # [s] how often the streams are taken (the batch size, not the times)
     summary_path: timing_summary.json   # JSON summary at shutdown ("" = none)
     period_warn_ms: 5.0
     period_error_ms: 50.0

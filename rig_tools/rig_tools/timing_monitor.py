@@ -108,7 +108,7 @@ class TimingMonitor(Node):
             "grade the real-time factor (false for fast or lockstep runs)",
         )
         history_depth = declare_int(
-            self, "history_depth", 1000,
+            self, "history_depth", 5000,
             "reader history per topic, so a busy interpreter does not drop samples that the "
             "monitor would then count as lost", low=1, high=1_000_000,
         )
@@ -187,7 +187,7 @@ class TimingMonitor(Node):
             depth=max(contract.STREAM_QOS.depth, history_depth),
         )
         poll_period = declare_float(
-            self, "poll_period_s", 0.01,
+            self, "poll_period_s", 0.05,
             "how often the streams are taken from the middleware; arrival times are the "
             "middleware's receive stamps, so this sets only the batch size [s]",
             low=0.001, high=1.0,
