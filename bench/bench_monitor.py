@@ -1,12 +1,13 @@
 """Benchmark of the timing monitor's poll path in-process: CPU per sample.
 
-Builds a ``TimingMonitor`` on a private context (no executor, no DDS traffic) and swaps its four
-stream readers for stand-ins that hand out serialized samples of a 1 kHz run (rclpy's own
-serializer: step timing, state, joint states, a command answering each state 0.3 ms later,
-receive stamps 1 ms apart), ``--per-poll`` frames per poll (10 = the default 10 ms poll at
-1 kHz). Every ``--gap-every`` frames one frame is dropped from each stream (losses). The thread
-CPU time of ``poll()`` is measured over ``--frames`` frames; the middleware's own take
-(``take_message``) is not part of it (see ``bench_sil.py`` for the whole node).
+Builds a ``TimingMonitor`` on a private context (no executor; its readers get nothing from DDS)
+and swaps the ``take`` of its four stream readers for stand-ins that hand out serialized samples
+of a 1 kHz run (rclpy's own serializer: step timing, state, joint states, a command answering
+each state 0.3 ms later, receive stamps 1 ms apart), ``--per-poll`` frames per poll (at 1 kHz:
+10 for a 10 ms poll, 50 for the node's default ``poll_period_s`` 0.05). Every ``--gap-every``
+frames one frame is dropped from each stream (losses). The thread CPU time of ``poll()`` is
+measured over ``--frames`` frames; the middleware's own take (``take_message``) is not part of
+it (see ``bench_sil.py`` for the whole node). Set ROS_DOMAIN_ID before running it.
 
 Prints human-readable lines, then ONE JSON object on the last line:
   frames, samples          frames fed, samples fed (4 per frame)
@@ -80,7 +81,7 @@ def _samples(frames: int, gap_every: int, t0: int) -> list[list[tuple[bytes, int
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=20_000)
-    parser.add_argument("--per-poll", type=int, default=10)
+    parser.add_argument("--per-poll", type=int, default=10, help="frames per poll")
     parser.add_argument("--gap-every", type=int, default=997)
     parser.add_argument("--repeat", type=int, default=3, help="best of this many runs")
     args = parser.parse_args()

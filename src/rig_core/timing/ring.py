@@ -1,4 +1,5 @@
-"""A fixed-capacity ring buffer of integer samples (numpy, preallocated, no growth)."""
+"""A fixed-capacity ring buffer of integer samples (numpy, preallocated; batches wait in a
+bounded list until the ring is read)."""
 
 from __future__ import annotations
 
