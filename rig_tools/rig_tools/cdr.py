@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -233,6 +234,12 @@ class LayoutReader:
         self._scalars = struct.Struct("<")
         self._scalar_slots: list[int] = []
         self._arrays: list[tuple[int, Field]] = []
+        # read_many: one struct over a whole sample of the current layout, which column holds
+        # each path, and the columns that must hold these values (length prefixes; strings
+        # with check_strings) for a sample to have this layout
+        self._rows = struct.Struct("<")
+        self._columns: list[int] = []
+        self._fixed_columns: list[tuple[int, object]] = []
 
     def _relayout(self, data: bytes) -> None:
         from rclpy.serialization import deserialize_message
@@ -257,8 +264,34 @@ class LayoutReader:
         self._strings = (
             [(a, b, bytes(data[a:b])) for a, b in builder.strings] if self.check_strings else []
         )
+        self._rows_of(builder, fields, data)
         self.message = msg
         self.relayouts += 1
+
+    def _rows_of(self, builder: _Builder, fields: list[Field], data: bytes) -> None:
+        items: dict[int, tuple[str, int]] = {}  # offset -> (struct code, size)
+        for f in fields:
+            if f.scalar:
+                items[f.offset] = (_STRUCT_CODES[f.dtype], np.dtype(f.dtype).itemsize)
+        for offset in builder.lengths:
+            items[offset] = ("I", 4)
+        for a, b, _ in self._strings:
+            items[a] = (f"{b - a}s", b - a)
+        fmt, pos = ["<"], 0
+        column = {}
+        for k, offset in enumerate(sorted(items)):
+            code, size = items[offset]
+            if offset > pos:
+                fmt.append(f"{offset - pos}x")
+            fmt.append(code)
+            pos = offset + size
+            column[offset] = k
+        fmt.append(f"{len(data) - pos}x")
+        self._rows = struct.Struct("".join(fmt))
+        self._columns = [column[f.offset] if f.scalar else -1 for f in fields]
+        row = self._rows.unpack(data)
+        fixed = [*builder.lengths, *(a for a, _, _ in self._strings)]
+        self._fixed_columns = [(column[o], row[column[o]]) for o in fixed]
 
     def _same_layout(self, data: bytes) -> bool:
         if len(data) != self._size or self._prefixes.unpack_from(data) != self._prefix_values:
@@ -276,6 +309,31 @@ class LayoutReader:
         for slot, f in self._arrays:
             out[slot] = np.frombuffer(data, dtype=f.dtype, count=f.count, offset=f.offset)
         return out
+
+    def read_many(self, samples: Sequence[bytes]) -> list[list[Any]]:
+        """The requested paths (scalars only) of many samples: one list per path, one value
+        per sample in order, the values ``read`` gives for each.
+
+        When every sample has the layout of the first one, their joined bytes are unpacked
+        by one precompiled ``struct`` over a whole sample; otherwise each is read by ``read``.
+        """
+        n = len(samples)
+        if n == 0:
+            return [[] for _ in self.paths]
+        if not self._same_layout(samples[0]):
+            self._relayout(samples[0])
+        if self._arrays:
+            raise CdrLayoutError(
+                f"{self.msg_type.__name__}: read_many reads scalars only, not "
+                f"{[self.paths[slot] for slot, _ in self._arrays]}"
+            )
+        size = self._size
+        if all(len(d) == size for d in samples):
+            columns = list(zip(*self._rows.iter_unpack(b"".join(samples)), strict=True))
+            if all(columns[c].count(value) == n for c, value in self._fixed_columns):
+                return [list(columns[c]) for c in self._columns]
+        rows = [self.read(d) for d in samples]  # layouts differ: one by one
+        return [list(column) for column in zip(*rows, strict=True)]
 
 
 _STRUCT_CODES = {

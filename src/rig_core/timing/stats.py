@@ -20,12 +20,15 @@ number does not increase, as ``ros2 topic hz`` does when time jumps back: a new 
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Literal
+from operator import le, lt, sub
+from typing import Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from rig_core.timing.ring import RingBuffer
 
@@ -34,6 +37,22 @@ Clock = Callable[[], int]
 Scope = Literal["run", "interval"]
 
 _MAX_WINDOW = 10_000_000
+
+#: In the batch forms (``record_many``, ``LatencyMatcher.batch``): the element of an optional
+#: quantity that a sample does not carry (where the per-sample form takes or returns None).
+MISSING = -(2**63)
+
+#: A batch of integers: a sequence of ints or a 1-D numpy integer (or bool) array.
+Ints = Sequence[int] | npt.NDArray[np.integer[Any]] | npt.NDArray[np.bool_]
+
+
+def _ints(values: Ints) -> list[int]:
+    # Python integers: the batches of a 10 ms poll hold about ten samples per topic, where a
+    # numpy call costs more than a pass over a list
+    # (a list is used as it is: the batch forms never change their inputs)
+    if isinstance(values, list):
+        return values
+    return values.tolist() if isinstance(values, np.ndarray) else list(values)
 
 
 def _p99(values: np.ndarray) -> int:
@@ -94,9 +113,35 @@ class _Series:
             self._int_min = v
             self._min = min(self._min, v)
 
+    def add_many(self, values: list[int]) -> None:
+        """``add`` of every element of ``values`` in order."""
+        n = len(values)
+        if n == 0:
+            return
+        self._ring.extend(values)
+        hi = max(values)
+        lo = min(values)
+        self._n += n
+        self._sum += sum(values)
+        self._int_n += n
+        if hi > self._int_max:
+            self._int_max = hi
+            self._max = max(self._max, hi)
+        if lo < self._int_min:
+            self._int_min = lo
+            self._min = min(self._min, lo)
+
     @property
     def count(self) -> int:
         return self._n
+
+    def extremes(self, scope: Scope) -> SeriesStats:
+        """``stats`` without the figures over the ring (mean, std, p99 left 0): O(1)."""
+        n, hi, lo = (self._n, self._max, self._min) if scope == "run" else (
+            self._int_n, self._int_max, self._int_min)
+        if n == 0:
+            return _EMPTY
+        return SeriesStats(n=n, mean=0.0, std=0.0, p99=0, max=hi, min=lo)
 
     def stats(self, scope: Scope) -> SeriesStats:
         if scope == "run":
@@ -299,6 +344,130 @@ class StreamStats:
         self._last_t = t
         self._last_arrival = arrival
 
+    def record_many(
+        self,
+        *,
+        t_ns: Ints | None = None,
+        sequence: Ints | None = None,
+        lateness_ns: Ints | None = None,
+        overrun: Ints | None = None,
+        compute_ns: Ints | None = None,
+        latency_ns: Ints | None = None,
+    ) -> None:
+        """Add a batch of samples, oldest first: the same as ``record`` of each in order.
+
+        Every argument holds one value per sample (all of the same length, at least one
+        given), or is None when no sample of the batch carries that quantity. In
+        ``lateness_ns``, ``compute_ns`` and ``latency_ns`` the value :data:`MISSING` stands
+        for None of that one sample. ``t_ns`` None: every sample's time is the clock now
+        (read once for the batch, as is the arrival time of all its samples). A sample
+        whose time goes backwards or whose sequence does not increase resets the stream
+        before it is recorded, as in ``record``: the batch is split there.
+
+        Args:
+            t_ns: sample times [ns].
+            sequence: frame sequence numbers.
+            lateness_ns: each sample's own lateness [ns] (MISSING: from the period).
+            overrun: truth value per sample.
+            compute_ns: compute time per sample [ns] (MISSING: none).
+            latency_ns: loop latency per sample [ns] (MISSING: none).
+        """
+        t_in, seq, late_in, over, comp, lat = (
+            None if v is None else _ints(v)
+            for v in (t_ns, sequence, lateness_ns, overrun, compute_ns, latency_ns)
+        )
+        given = [v for v in (t_in, seq, late_in, over, comp, lat) if v is not None]
+        if not given:
+            raise ValueError("record_many: no values given (the batch size is unknown)")
+        n = len(given[0])
+        if any(len(v) != n for v in given):
+            raise ValueError(f"record_many: batches of different lengths {[len(v) for v in given]}")
+        if n == 0:
+            return
+        arrival = self._clock()
+        t = [arrival] * n if t_in is None else t_in
+        last_t, last_seq = self._last_t, self._last_seq
+        ordered = (last_t is None or t[0] >= last_t) and all(map(le, t, t[1:]))
+        if seq is not None:
+            ordered = ordered and (last_seq is None or seq[0] > last_seq)
+            ordered = ordered and all(map(lt, seq, seq[1:]))
+        if ordered:
+            self._record_run(t, seq, late_in, over, comp, lat)
+        else:  # split where a sample resets the stream (against the sample before it)
+            restart = [
+                (last_t is not None and t[0] < last_t)
+                or (seq is not None and last_seq is not None and seq[0] <= last_seq)
+            ] + [
+                t[i] < t[i - 1] or (seq is not None and seq[i] <= seq[i - 1])
+                for i in range(1, n)
+            ]
+            starts = [i for i, r in enumerate(restart) if r]
+            bounds = ([0] if starts[0] != 0 else []) + starts + [n]
+            for a, b in itertools.pairwise(bounds):
+                if restart[a]:
+                    self.reset()
+                self._record_run(
+                    t[a:b],
+                    *(None if v is None else v[a:b] for v in (seq, late_in, over, comp, lat)),
+                )
+        self._last_arrival = arrival
+
+    def _record_run(
+        self,
+        t: list[int],
+        seq: list[int] | None,
+        lateness: list[int] | None,
+        overrun: list[int] | None,
+        compute: list[int] | None,
+        latency: list[int] | None,
+    ) -> None:
+        """Samples that do not reset the stream (times non-decreasing, sequences increasing)."""
+        m = len(t)
+        if seq is not None:
+            first, last = seq[0], seq[-1]
+            # sequences increase strictly here: the gaps add up to the span minus the samples
+            gap = last - first - (m - 1)
+            if self._last_seq is not None:
+                gap += first - self._last_seq - 1
+            self._lost += gap
+            self._int_lost += gap
+            self._last_seq = last
+            if self._first_seq is None:
+                self._first_seq = first
+
+        deadline = self.config.relative_deadline_ns
+        late: list[int | None]
+        if self._last_t is not None:
+            periods = list(map(sub, t, [self._last_t, *t[:-1]]))
+            late = [p - deadline for p in periods]
+        else:
+            periods = list(map(sub, t[1:], t[:-1]))
+            late = [None, *[p - deadline for p in periods]]
+        self._periods.add_many(periods)
+        if lateness is not None:
+            if MISSING in lateness:
+                late = [v if v != MISSING else p for v, p in zip(lateness, late, strict=True)]
+            else:
+                late = list(lateness)
+        known = [v for v in late if v is not None]
+        self._lateness.add_many(known)
+        if overrun is None:
+            misses = sum(v > 0 for v in known)
+        else:
+            misses = sum(
+                bool(o) or (v is not None and v > 0) for v, o in zip(late, overrun, strict=True)
+            )
+        self._misses += misses
+        self._int_misses += misses
+        for series, values in ((self._compute, compute), (self._latency, latency)):
+            if values is not None:
+                series.add_many(values if MISSING not in values
+                                else [v for v in values if v != MISSING])
+
+        self._samples += m
+        self._int_samples += m
+        self._last_t = t[-1]
+
     def end_interval(self) -> None:
         """Close the current interval; the next ``summary("interval")`` starts from here."""
         for series in (self._periods, self._lateness, self._compute, self._latency):
@@ -313,26 +482,36 @@ class StreamStats:
             return None
         return self._clock() - self._last_arrival
 
-    def summary(self, scope: Scope = "run") -> StreamSummary:
+    def summary(self, scope: Scope = "run", *, window_figures: bool = True) -> StreamSummary:
+        """The figures of ``scope``.
+
+        Args:
+            scope: ``"run"`` or ``"interval"``.
+            window_figures: False leaves out (None) what is computed over the ring of newest
+                samples: the means, percentiles and the jitter; the rest (counts, maxima,
+                minima, what ``evaluate`` grades) is the same, at a small fraction of the cost.
+        """
         run = scope == "run"
         samples = self._samples if run else self._int_samples
         misses = self._misses if run else self._int_misses
         lost = self._lost if run else self._int_lost
-        periods = self._periods.stats(scope)
-        lateness = self._lateness.stats(scope)
-        compute = self._compute.stats(scope)
-        latency = self._latency.stats(scope)
+        stats = _Series.stats if window_figures else _Series.extremes
+        periods = stats(self._periods, scope)
+        lateness = stats(self._lateness, scope)
+        compute = _Series.extremes(self._compute, scope)  # its window figures are not reported
+        latency = stats(self._latency, scope)
         judged = lateness.n if lateness.n else samples
         budget = self.config.compute_budget_ns
+        full = window_figures
         return StreamSummary(
             name=self.config.name,
             scope=scope,
             samples=samples,
-            period_mean_ns=periods.mean if periods.n else None,
-            period_p99_ns=periods.p99 if periods.n else None,
+            period_mean_ns=periods.mean if periods.n and full else None,
+            period_p99_ns=periods.p99 if periods.n and full else None,
             period_max_ns=periods.max if periods.n else None,
-            jitter_ns=periods.std if periods.n else None,
-            lateness_p99_ns=lateness.p99 if lateness.n else None,
+            jitter_ns=periods.std if periods.n and full else None,
+            lateness_p99_ns=lateness.p99 if lateness.n and full else None,
             lateness_max_ns=lateness.max if lateness.n else None,
             deadline_misses=misses,
             deadline_miss_percent=100.0 * misses / judged if judged else 0.0,
@@ -340,8 +519,8 @@ class StreamStats:
             compute_max_ns=compute.max if compute.n else None,
             samples_lost=lost,
             lost_percent=100.0 * lost / (lost + samples) if lost + samples else 0.0,
-            latency_mean_ns=latency.mean if latency.n else None,
-            latency_p99_ns=latency.p99 if latency.n else None,
+            latency_mean_ns=latency.mean if latency.n and full else None,
+            latency_p99_ns=latency.p99 if latency.n and full else None,
             latency_max_ns=latency.max if latency.n else None,
             age_ns=self.age_ns(),
             resets=self.resets,
@@ -405,6 +584,81 @@ class LatencyMatcher:
         self.matched += 1
         return int(t_ns) - int(self._t[slot])
 
+    def batch(
+        self,
+        *,
+        state_sequence: Ints,
+        state_stamp_ns: Ints,
+        state_t_ns: Ints,
+        command_state_sequence: Ints,
+        command_stamp_ns: Ints,
+        command_t_ns: Ints,
+    ) -> list[int]:
+        """States and commands of one batch, as ``state`` and ``command`` calls in the order of
+        a stable sort by arrival time of the states followed by the commands (so a command sees
+        every state that arrived before it or at the same time, and no later one).
+
+        Returns the latency of each command [ns], :data:`MISSING` where ``command`` returns
+        None. Short-cut when every state has a sequence (> 0), every command names one and
+        the states of the batch have distinct slots; otherwise the calls are made one by one.
+        """
+        seq, stamp, t = (_ints(v) for v in (state_sequence, state_stamp_ns, state_t_ns))
+        cseq, cstamp, ct = (
+            _ints(v) for v in (command_state_sequence, command_stamp_ns, command_t_ns)
+        )
+        ns, nc = len(seq), len(cseq)
+        if not (len(stamp) == len(t) == ns and len(cstamp) == len(ct) == nc):
+            raise ValueError("LatencyMatcher.batch: values of one kind differ in length")
+        cap = int(self._seq.shape[0])
+        slot_of = {s % cap: i for i, s in enumerate(seq)}
+        if not (len(slot_of) == ns and (ns == 0 or min(seq) > 0) and (nc == 0 or min(cseq) > 0)):
+            return self._batch_in_order(seq, stamp, t, cseq, cstamp, ct)
+        out = []
+        matched = 0
+        for state_sequence_, t_ns in zip(cseq, ct, strict=True):
+            slot = state_sequence_ % cap
+            i = slot_of.get(slot)
+            if i is not None and t[i] <= t_ns:  # the batch's state in that slot came first
+                occupant, since = seq[i], t[i]
+            else:
+                occupant, since = int(self._seq[slot]), int(self._t[slot])
+            if occupant == state_sequence_:
+                out.append(t_ns - since)
+                matched += 1
+            else:
+                out.append(MISSING)
+        self.matched += matched
+        self.unmatched += nc - matched
+        if ns:
+            slots = list(slot_of)
+            self._seq[slots] = seq
+            self._stamp[slots] = stamp
+            self._t[slots] = t
+        return out
+
+    def _batch_in_order(
+        self,
+        seq: list[int],
+        stamp: list[int],
+        t: list[int],
+        cseq: list[int],
+        cstamp: list[int],
+        ct: list[int],
+    ) -> list[int]:
+        out = [MISSING] * len(cseq)
+        events = sorted(
+            [(v, 0, i) for i, v in enumerate(t)] + [(v, 1, i) for i, v in enumerate(ct)],
+            key=lambda e: e[0],
+        )
+        for _, kind, i in events:
+            if kind == 0:
+                self.state(sequence=seq[i], stamp_ns=stamp[i], t_ns=t[i])
+            else:
+                latency = self.command(state_sequence=cseq[i], stamp_ns=cstamp[i], t_ns=ct[i])
+                if latency is not None:
+                    out[i] = latency
+        return out
+
 
 class RealTimeFactor:
     """Simulated time advanced per steady time elapsed, over the run and over a recent window.
@@ -435,6 +689,37 @@ class RealTimeFactor:
         self._last = (int(sim_ns), int(steady_ns))
         self._sim.append(sim_ns)
         self._steady.append(steady_ns)
+
+    def record_many(self, *, sim_ns: Ints, steady_ns: Ints) -> None:
+        """``record`` of each pair of a batch, in order."""
+        sim, steady = _ints(sim_ns), _ints(steady_ns)
+        n = len(sim)
+        if len(steady) != n:
+            raise ValueError("RealTimeFactor.record_many: batches of different lengths")
+        if n == 0:
+            return
+        last = self._last
+        start = 0
+        if not (
+            (last is None or (sim[0] >= last[0] and steady[0] >= last[1]))
+            and all(map(le, sim, sim[1:]))
+            and all(map(le, steady, steady[1:]))
+        ):
+            restarts = [
+                i for i in range(n)
+                if (i == 0 and last is not None and (sim[0] < last[0] or steady[0] < last[1]))
+                or (i > 0 and (sim[i] < sim[i - 1] or steady[i] < steady[i - 1]))
+            ]
+            self.resets += len(restarts)
+            self._sim.clear()
+            self._steady.clear()
+            self._first = None
+            start = restarts[-1]
+        if self._first is None:
+            self._first = (sim[start], steady[start])
+        self._last = (sim[-1], steady[-1])
+        self._sim.extend(sim[start:])
+        self._steady.extend(steady[start:])
 
     @staticmethod
     def _ratio(d_sim: int, d_steady: int) -> float | None:
