@@ -18,7 +18,10 @@ Figures (one JSON object on the last line of stdout):
     lockstep_rtf          simulated time / wall time of a lockstep run with the same controller
                           (lockstep_lag 0: each frame waits for the answer to the last state);
     lockstep_rtf_lag1     the same, pipelined (lockstep_lag 1: the answer to frame k is
-                          applied from frame k + 2, so sim and controller overlap).
+                          applied from frame k + 2, so sim and controller overlap);
+    machine_during_window steal_pct (time the hypervisor gave another guest), idle_pct and
+                          niced_pct (other niced work) of the whole machine over the window,
+                          from /proc/stat: on a shared VM, read the timing figures with them.
 
 Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--warmup 3]
                                 [--realtime-priority 0..99]  (SCHED_FIFO for the sim loop and
@@ -68,6 +71,24 @@ def thread_ticks(pid: int) -> dict[str, int]:
         name = text[text.index("(") + 1 : text.rindex(")")]
         out[name] = out.get(name, 0) + _stat_ticks(text)
     return out
+
+
+def machine_ticks() -> list[int]:
+    """The machine's CPU time by kind [ticks], first line of /proc/stat (proc(5))."""
+    return [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+
+
+def machine_shares(before: list[int], after: list[int]) -> dict[str, float]:
+    """Shares of the machine's CPU time between two readings [%]: what the suite could not
+    have, for reading the other figures (steal: the hypervisor ran another guest)."""
+    d = [b - a for a, b in zip(before, after, strict=True)]
+    total = max(1, sum(d))
+    # columns: user nice system idle iowait irq softirq steal ...
+    return {
+        "steal_pct": round(100.0 * d[7] / total, 2),
+        "idle_pct": round(100.0 * d[3] / total, 2),
+        "niced_pct": round(100.0 * d[1] / total, 2),
+    }
 
 
 def installed(package: str, executable: str) -> bool:
@@ -182,11 +203,13 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
             log = started["rig_sim"].output()[-3000:]
             raise RuntimeError(f"rig_sim did not reach the warm-up time; log:\n{log}")
         t0 = time.monotonic()
+        machine0 = machine_ticks()
         ticks0 = {name: cpu_ticks(p.pid) for name, p in started.items()}
         threads0 = {name: thread_ticks(p.pid) for name, p in started.items()}
         probe.spin_until(lambda: False, timeout=args.duration)
         t1 = time.monotonic()
         ticks1 = {name: cpu_ticks(p.pid) for name, p in started.items()}
+        machine1 = machine_ticks()
         threads1 = {name: thread_ticks(p.pid) for name, p in started.items()}
         # The next periodic status covers the whole window.
         n = probe.received.get(SIM_STATUS, 0)
@@ -215,6 +238,7 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
         "controller": controller,
         "notes": notes,
         "window_s": round(wall, 2),
+        "machine": machine_shares(machine0, machine1),
         "sim": sim,
         "cpu": cpu,
         "cpu_threads": threads,
@@ -332,6 +356,7 @@ def main(argv: list[str] | None = None) -> int:
         "lockstep_rtf_lag1": round(_f(ls1["sim"], "real_time_factor"), 3),
         "lockstep_timeouts_lag1": int(_f(ls1["sim"], "lockstep_timeouts")),
         "exit_codes": rt["exit_codes"],
+        "machine_during_window": rt["machine"],
     }
     print(json.dumps(result))
     return 0
