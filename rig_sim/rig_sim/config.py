@@ -91,7 +91,12 @@ _SPECS: tuple[_Spec, ...] = (
         0.1,
     ),
     _Spec("contact_rate_divider", 10, "publish /rig/contacts every N-th frame", 1, 10000),
-    _Spec("stream_depth", 100, "history depth of the stream QoS (1 kHz topics)", 1, 10000),
+    _Spec(
+        "stream_depth", 1000,
+        "history depth of the stream QoS (1 kHz topics): a reliable reader that falls behind "
+        "by more samples than this loses the oldest ones",
+        1, 10000,
+    ),
     _Spec(
         "command_timeout",
         0.05,
