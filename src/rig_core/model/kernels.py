@@ -26,7 +26,8 @@ Integrators (fixed step h, ``n_steps`` per output frame):
   It is second order for ANY matrix J, and for J = 0 it is exactly Heun's method. J is the
   Jacobian of the contact-coupled block of each wheelset (z, roll and the rates vx, vy, vz,
   roll, yaw, spin and both roller spins), taken by finite differences of the contact kernel at
-  the start of a frame and held (refreshed every ``jacobian_interval`` frames).
+  the start of a frame and held (refreshed every ``jacobian_interval`` frames, and at once
+  when a wheel lands on or lifts off its roller: ``contact_set_changed``).
 * ``frame_rk4`` (full variant): classical Runge-Kutta 4 with ``n_sub`` equal substeps per step,
   where n_sub is chosen from the spectral radius of the same Jacobian so that
   h/n_sub * rho <= rho_target (RK4 is stable on the negative real axis to 2.78); n_sub = 1
@@ -531,6 +532,33 @@ def _assemble_block_acc(ws, c, acc):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
+def _wheel_in_contact(cload, k):  # type: ignore[no-untyped-def]
+    """1.0 when wheel k has at least one active contact point in its load cload[k], else 0.0.
+
+    The contact kernel zeroes the load and adds only active points (normal force > 0, whose
+    lateral and vertical components cannot both vanish), so the test is exact.
+    """
+    return 1.0 if cload[k, ck.L_FY] != 0.0 or cload[k, ck.L_FZ] != 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def contact_set_changed(cload, jsig):  # type: ignore[no-untyped-def]
+    """True when the loads cload (of the current state) have another contact set than jsig.
+
+    A wheel that lifts off or lands switches its Hertz stiffness (about 2e8 N/m) off or on.
+    The held block Jacobian then misses (or keeps) that stiff mode: after a landing the
+    W-method degenerates to explicit Heun on the undamped-like contact oscillation
+    (h omega about 1 to 1.5 at 0.25 ms, where Heun amplifies by 1.02 to 1.16 per step), which
+    launched a landing wheelset in the 850 N runs. The frame kernel refreshes the Jacobian at
+    such an event instead of waiting for the next jacobian_interval frame.
+    """
+    changed = False
+    for k in range(4):  # a loop, not any(<generator>): compiled without NRT
+        changed = changed or _wheel_in_contact(cload, k) != jsig[k]
+    return changed
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def fast_jacobian(  # type: ignore[no-untyped-def]
     x,
     mp,
@@ -547,6 +575,7 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     cload,
     ccont,
     jac,
+    jsig,
     c0,
     c1,
     acc0,
@@ -558,6 +587,8 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     One-sided differences; each column perturbs one entry of the wheelset kinematics ws (or
     one roller's spin rate, which only its own wheel sees, so the other wheel is not
     re-evaluated). The drive and brake contributions to the diagonal are added analytically.
+    jsig: float64[4], overwritten with the contact set the Jacobian was taken in (per wheel 1.0
+    in contact, 0.0 not; see contact_set_changed).
     c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
     """
     r0 = mp[M_R0]
@@ -608,6 +639,8 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 )
             if j < 0:
                 _assemble_block_acc(ws, c0, acc0)
+                for sd in range(2):
+                    jsig[2 * w + sd] = _wheel_in_contact(cload, 2 * w + sd)
                 continue
             _assemble_block_acc(ws, c1, acc1)
             if iw >= 0:
@@ -800,6 +833,7 @@ def frame_step(  # type: ignore[no-untyped-def]
     tacc,
     fidx,
     jac,
+    jsig,
     lu,
     piv,
     tmpn,
@@ -820,6 +854,9 @@ def frame_step(  # type: ignore[no-untyped-def]
     method 0: linearly implicit Heun (ROS2 W-method, real-time variant);
     method 1: RK4 with nsub[0] substeps per step (full variant).
     refresh: recompute the block Jacobian (and the LU factors / substep count) first.
+    jsig: contact set of the held Jacobian (fast_jacobian). Method 0 also refreshes it before
+    a step whose start state has another contact set (contact_set_changed): a wheel landing
+    within the frame does not wait for the next frame.
     reuse: F6, troll and aux[A_MY] already hold the contact and coupling forces of x with the
     current friction rows (the previous frame's output evaluation): the first stage only
     redoes the input-dependent mass phase (bitwise the same derivative).
@@ -850,6 +887,7 @@ def frame_step(  # type: ignore[no-untyped-def]
             cload,
             ccont,
             jac,
+            jsig,
             acc0,
             acc1,
             tmpn,
@@ -913,6 +951,38 @@ def frame_step(  # type: ignore[no-untyped-def]
                     timing,
                     False,
                 )
+            # cload holds the loads of x here (from rhs; with reuse from the previous output
+            # evaluation, already checked by run_frames): a wheel that landed or lifted off
+            # since the Jacobian was taken gets a fresh one before this step's solve
+            if not (st == 0 and (refresh or reuse)) and contact_set_changed(cload, jsig):
+                tj = 0
+                if timing:
+                    tj = mono_ns()
+                fast_jacobian(
+                    x,
+                    mp,
+                    mass6,
+                    pmap,
+                    geom,
+                    y_min,
+                    dy,
+                    prm_tab,
+                    wrow,
+                    P6,
+                    V6,
+                    ws,
+                    cload,
+                    ccont,
+                    jac,
+                    jsig,
+                    acc0,
+                    acc1,
+                    tmpn,
+                    tmpn2,
+                )
+                lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
+                if timing:
+                    tacc[PH_CONTACT] += mono_ns() - tj
             for i in range(n_state):
                 k1[i] = f1[i]
             solve_blocks(k1, fidx, lu, piv, tmpn)
@@ -1253,6 +1323,7 @@ def run_frames(  # type: ignore[no-untyped-def]
     tacc,
     fidx,
     jac,
+    jsig,
     lu,
     piv,
     tmpn,
@@ -1286,7 +1357,9 @@ def run_frames(  # type: ignore[no-untyped-def]
         for k in range(4):
             wrow[k] = wrow_seq[f, k]
         inp = inp_seq[f]
-        refresh = frame % jac_interval == 0
+        # scheduled refresh, or a wheel landed / lifted off during the previous frame (its
+        # output evaluation left the loads of x in cload)
+        refresh = frame % jac_interval == 0 or (f > 0 and contact_set_changed(cload, jsig))
         timing = frame % timing_interval == 0
         # the previous frame's output evaluation holds the forces of x (same friction rows)
         reuse = f > 0
@@ -1344,6 +1417,7 @@ def run_frames(  # type: ignore[no-untyped-def]
             tacc,
             fidx,
             jac,
+            jsig,
             lu,
             piv,
             tmpn,

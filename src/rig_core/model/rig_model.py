@@ -209,6 +209,8 @@ class RigModel:
         )
         self._tacc = np.zeros(kern.N_PHASES, dtype=np.int64)
         self._jac = z((2, kern.N_FAST, kern.N_FAST))
+        # contact set (per wheel) of the held Jacobian; -1: none taken yet
+        self._jsig = np.full(4, -1.0)
         self._lu = z((2, kern.N_FAST, kern.N_FAST))
         self._piv = np.zeros((2, kern.N_FAST), dtype=np.int64)
         self._nsub = np.ones(1, dtype=np.int64)
@@ -329,7 +331,7 @@ class RigModel:
 
     @property
     def block_jacobian(self) -> FloatArray:
-        """Copy of the last contact-block Jacobian, float64[2, 10, 10]."""
+        """Copy of the held contact-block Jacobian, float64[2, N_FAST, N_FAST]."""
         return np.array(self._jac)
 
     @property
@@ -530,6 +532,7 @@ class RigModel:
             self._tacc,
             self._fidx,
             self._jac,
+            self._jsig,
             self._lu,
             self._piv,
             s[0],

@@ -138,3 +138,27 @@ def test_block_jacobian_equals_column_differences(variant):
         np.testing.assert_allclose(jac[w], ref, rtol=0.0, atol=1e-9 * scale.max())
         # column-wise as well: every column agrees to 1e-9 of its own size
         assert np.all(np.max(np.abs(jac[w] - ref), axis=0) <= 1e-9 * scale)
+
+
+def test_landing_wheel_refreshes_the_held_jacobian(params):
+    """A wheelset dropped onto its rollers: the Jacobian taken in the air has no contact
+    stiffness; the landing refreshes it at once, not at the next jacobian_interval frame."""
+    sc = load_scenario("validation_35_undisturbed")
+    p = params.replace(integration__jacobian_interval=1000)  # scheduled only at frame 0
+    m = RigModel(params=p, variant="realtime", scenario=sc)
+    x = m.initial_state(sc.initial_speed)
+    x[STATE_INDEX["wheelset_rear.z"]] += 1.5e-3
+    m.set_state(x)
+    out = m.advance(1, sc.inputs_at(m.sim_time))
+    assert not np.any(out.contacts[6:12, 0] > 0.5)  # rear wheels in the air
+    # rows/cols 0: z; 4: z rate. Nothing vertical from the contact in the air
+    assert m.block_jacobian[1, 4, 0] == 0.0
+    front = m.block_jacobian[0, 4, 0]
+    assert front < -1e6  # the front wheels stand on their rollers: Hertz stiffness / mass
+    for _ in range(40):
+        out = m.advance(1, sc.inputs_at(m.sim_time))
+        if np.any(out.contacts[6:12, 0] > 0.5):
+            break
+    else:
+        pytest.fail("the rear wheelset did not land within 40 ms")
+    assert m.block_jacobian[1, 4, 0] < -1e5

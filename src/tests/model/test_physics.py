@@ -268,3 +268,30 @@ def test_rotations_stay_small_in_850n_run(params):
                 # small-rotation kinematics: sin/tan errors below theta^2/2 ~ 1e-3
                 assert np.max(np.abs(_col(res, name))) < 0.05
     _ = load_scenario
+
+
+def test_850n_release_lands_without_climbing_or_launch(params):
+    """850 N on both wheelsets, released at 2 s: each wheelset rides on its flange (the other
+    wheel lifted), is thrown off the flank at the release and lands on the tread.
+
+    The held block Jacobian of the real-time variant was once taken while a landing wheel was
+    in the air; explicit Heun on the landing's Hertz contact then launched the rear wheelset
+    (9.6 mm, 46 mm up, fault at 2.035 s). The full variant (RK4) is the reference.
+    """
+    from rig_core.validation import runs
+
+    sc = runs.lateral_scenario("both")
+    peaks = {}
+    for v in ("realtime", "full"):
+        m = RigModel(params=params, variant=v, scenario=sc)  # type: ignore[arg-type]
+        tr = runs.run(sc, variant=v, model=m)  # type: ignore[arg-type]
+        assert tr.healthy, tr.fault
+        assert tr.time[-1] == pytest.approx(sc.duration)
+        peaks[v] = runs.max_lateral(tr)  # mm
+        # the flange flank is reached at 3.55-3.60 mm; climbing or a launch goes beyond
+        assert max(peaks[v]) < 3.8
+        # back on the treads after the release
+        assert np.max(np.abs(tr.y_front[-200:])) < 1e-3
+        assert np.max(np.abs(tr.y_rear[-200:])) < 1e-3
+    for k in range(2):
+        assert peaks["realtime"][k] == pytest.approx(peaks["full"][k], abs=0.15)
