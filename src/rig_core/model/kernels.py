@@ -24,10 +24,12 @@ Integrators (fixed step h, ``n_steps`` per output frame):
   Hundsdorfer, SIAM J. Sci. Comput. 20 (1999) 1456-1480), with gamma = 1 + 1/sqrt(2):
   W k1 = f(y), W k2 = f(y + h k1) - 2 k1, y+ = y + 3/2 h k1 + 1/2 h k2, W = I - gamma h J.
   It is second order for ANY matrix J, and for J = 0 it is exactly Heun's method. J is the
-  Jacobian of the contact-coupled block of each wheelset (z, roll and the rates vx, vy, vz,
-  roll, yaw, spin and both roller spins), taken by finite differences of the contact kernel at
-  the start of a frame and held (refreshed every ``jacobian_interval`` frames, and at once
-  when a wheel lands on or lifts off its roller: ``contact_set_changed``).
+  Jacobian of the contact-coupled block of each wheelset (z, roll, the rates vx, vy, vz,
+  roll, yaw, spin, both roller spins, and y: on a flange contact at 60-70 degrees the Hertz
+  stiffness acts mostly laterally, tan^2(gamma) = 3 to 7.5 times its vertical part), taken by
+  finite differences of the contact kernel at the start of a frame and held (refreshed every
+  ``jacobian_interval`` frames, and at once when a wheel lands on or lifts off its roller:
+  ``contact_set_changed``).
 * ``frame_rk4`` (full variant): classical Runge-Kutta 4 with ``n_sub`` equal substeps per step,
   where n_sub is chosen from the spectral radius of the same Jacobian so that
   h/n_sub * rho <= rho_target (RK4 is stable on the negative real axis to 2.78); n_sub = 1
@@ -90,8 +92,9 @@ PH_INTEGRATOR = 3
 PH_OUTPUT = 4
 N_PHASES = 5
 
-#: Size of the linearly implicit block per wheelset.
-N_FAST = 10
+#: Size of the linearly implicit block per wheelset: z, roll, the rates of x, y, z, roll, yaw,
+#: spin, the two roller spin rates, and y (block row/column 10).
+N_FAST = 11
 
 FAULT_NONE = 0
 FAULT_NAN = 1
@@ -469,7 +472,8 @@ def rhs(  # type: ignore[no-untyped-def]
 
 #: Length of the per-side contribution buffers of fast_jacobian (2 sides x 7 rows, padded).
 N_JBUF = 16
-#: ws entry perturbed by block column j (j < 8); columns 8, 9 are the roller spin rates.
+#: ws entry perturbed by block column j (j < 8); columns 8, 9 are the roller spin rates,
+#: column 10 is ws[WS_Y] (the lateral position).
 _JAC_WS = (
     ck.WS_Z,
     ck.WS_ROLL,
@@ -529,6 +533,7 @@ def _assemble_block_acc(ws, c, acc):  # type: ignore[no-untyped-def]
         acc[2 + r] = (0.0 + c[r]) + c[7 + r]
     acc[8] = c[6]
     acc[9] = c[13]
+    acc[10] = ws[ck.WS_VY]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -581,9 +586,9 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     acc0,
     acc1,
 ):
-    """Finite-difference Jacobian jac[w] (10 x 10) of the contact-coupled block of wheelset w.
+    """Finite-difference Jacobian jac[w] (11 x 11) of the contact-coupled block of wheelset w.
 
-    Block order: z, roll, and the rates of x, y, z, roll, yaw, spin, roller left, roller right.
+    Block order: z, roll, the rates of x, y, z, roll, yaw, spin, roller left, roller right, y.
     One-sided differences; each column perturbs one entry of the wheelset kinematics ws (or
     one roller's spin rate, which only its own wheel sees, so the other wheel is not
     re-evaluated). The drive and brake contributions to the diagonal are added analytically.
@@ -607,7 +612,7 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
         for jj in range(N_FAST + 1):
             j = jj - 1
             step = 0.0
-            if j == 0:
+            if j in (0, 10):
                 step = 1.0e-8
             elif j == 1:
                 step = 1.0e-8 / b0
@@ -615,18 +620,18 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 step = dv / b0
             elif j == 7:
                 step = dv / r0
-            elif j >= 8:
+            elif j in (8, 9):
                 step = dv / rr
             elif j > 0:
                 step = dv
             c = c0 if j < 0 else c1
-            iw = _JAC_WS[j] if 0 <= j < 8 else -1
+            iw = _JAC_WS[j] if 0 <= j < 8 else (ck.WS_Y if j == 10 else -1)
             orig = 0.0
             if iw >= 0:
                 orig = ws[iw]
                 ws[iw] = orig + step
             for s in range(2):
-                if j >= 8 and s != j - 8:
+                if j in (8, 9) and s != j - 8:
                     # a roller spin rate is seen by its own wheel only: reuse the other side
                     for r in range(7):
                         c1[7 * s + r] = c0[7 * s + r]

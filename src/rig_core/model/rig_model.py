@@ -188,6 +188,7 @@ class RigModel:
                 SPIN0 + w,
                 ROLLER0 + 2 * w,
                 ROLLER0 + 2 * w + 1,
+                STATE_INDEX[f"{body}.y"],
             ]
         self._fidx = fidx
 
@@ -331,7 +332,7 @@ class RigModel:
 
     @property
     def block_jacobian(self) -> FloatArray:
-        """Copy of the held contact-block Jacobian, float64[2, N_FAST, N_FAST]."""
+        """Copy of the held contact-block Jacobian, float64[2, N_FAST, N_FAST] (N_FAST = 11)."""
         return np.array(self._jac)
 
     @property

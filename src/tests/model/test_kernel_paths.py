@@ -81,6 +81,7 @@ def _block_acc(cm, prm_rows, mass6, mp, ws, om_l, om_r, w):
     acc = np.zeros(kern.N_FAST)
     acc[0] = ws[ck.WS_VZ]
     acc[1] = ws[ck.WS_ROLL_RATE]
+    acc[10] = ws[ck.WS_VY]
     b = 4 + w
     for s, om in ((0, om_l), (1, om_r)):
         load = np.zeros(6)
@@ -118,7 +119,8 @@ def test_block_jacobian_equals_column_differences(variant):
         om_l, om_r = x[ROLLER0 + 2 * w], x[ROLLER0 + 2 * w + 1]
         acc0 = _block_acc(cm, prm_rows, mass6, mp, ws0, om_l, om_r, w)
         dv = 1.0e-6 * max(abs(om_l * rr), 1.0)
-        steps = [1e-8, 1e-8 / b0, dv, dv, dv, dv / b0, dv / b0, dv / r0, dv / rr, dv / rr]
+        steps = [1e-8, 1e-8 / b0, dv, dv, dv, dv / b0, dv / b0, dv / r0, dv / rr, dv / rr, 1e-8]
+        assert len(steps) == kern.N_FAST
         ref = np.zeros((kern.N_FAST, kern.N_FAST))
         for j, step in enumerate(steps):
             ws, ol, orr = ws0.copy(), om_l, om_r
@@ -128,8 +130,10 @@ def test_block_jacobian_equals_column_differences(variant):
                 ws[ck.WS_SPIN] += step
             elif j == 8:
                 ol += step
-            else:
+            elif j == 9:
                 orr += step
+            else:
+                ws[ck.WS_Y] += step
             ref[:, j] = (_block_acc(cm, prm_rows, mass6, mp, ws, ol, orr, w) - acc0) / step
         ref[8, 8] -= mp[kern.M_KP] / mp[kern.M_I_ROLLER]
         ref[9, 9] -= mp[kern.M_KP] / mp[kern.M_I_ROLLER]

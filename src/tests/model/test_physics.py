@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -295,3 +297,28 @@ def test_850n_release_lands_without_climbing_or_launch(params):
         assert np.max(np.abs(tr.y_rear[-200:])) < 1e-3
     for k in range(2):
         assert peaks["realtime"][k] == pytest.approx(peaks["full"][k], abs=0.15)
+
+
+def test_realtime_hunting_onset_converged_at_nominal_step(params):
+    """Self-excited growth at 67 km/h from a 1 um imperfection: 0.25 ms against 0.0625 ms.
+
+    Slow dynamics, so the nominal step must already be converged; with the lateral position
+    outside the implicit block the onset came 8 % early (5.50 s against 5.94 s).
+    """
+    from rig_core.validation import runs
+
+    sc = runs.validation_scenario("validation_67_undisturbed")
+    onset = {}
+    for div in (1, 4):
+        m = RigModel(
+            params=params,
+            variant="realtime",
+            scenario=sc,
+            step_size=0.25e-3 / div,
+            steps_per_frame=4 * div,
+        )
+        tr = runs.run(sc, variant="realtime", model=m, initial_lateral=runs.IMPERFECTION)
+        assert tr.healthy
+        onset[div] = runs.onset_time(tr)
+    assert math.isfinite(onset[4])
+    assert onset[1] == pytest.approx(onset[4], rel=0.01)
