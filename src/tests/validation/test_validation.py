@@ -73,9 +73,10 @@ def test_rundown_shows_hysteresis(report: ValidationReport) -> None:
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "850 N exceeds a wheelset's creep-force capacity, so a pushed rear wheelset reaches the "
-        "flange (3.5 mm in case 'rear'; in case 'both' it climbs the flange, 9.6 mm); "
-        "paper 2.5 mm, see docs/validation.md"
+        "850 N exceeds a wheelset's creep-force capacity, so a pushed rear wheelset rides on "
+        "its flange at about 59 degrees (3.5 mm in cases 'rear' and 'both', real-time and full "
+        "alike), where the roller's spin creep pushes it outwards; 2.5 mm would need about "
+        "200 N of inward creep at the flange. Paper 2.5 mm, see docs/validation.md"
     ),
 )
 def test_lateral_rear(report: ValidationReport) -> None:
