@@ -861,7 +861,7 @@ def frame_step(  # type: ignore[no-untyped-def]
     refresh: recompute the block Jacobian (and the LU factors / substep count) first.
     jsig: contact set of the held Jacobian (fast_jacobian). Method 0 also refreshes it before
     a step whose start state has another contact set (contact_set_changed): a wheel landing
-    within the frame does not wait for the next frame.
+    within the frame does not wait for the next frame (method 1 keeps the schedule).
     reuse: F6, troll and aux[A_MY] already hold the contact and coupling forces of x with the
     current friction rows (the previous frame's output evaluation): the first stage only
     redoes the input-dependent mass phase (bitwise the same derivative).
@@ -1362,9 +1362,14 @@ def run_frames(  # type: ignore[no-untyped-def]
         for k in range(4):
             wrow[k] = wrow_seq[f, k]
         inp = inp_seq[f]
-        # scheduled refresh, or a wheel landed / lifted off during the previous frame (its
-        # output evaluation left the loads of x in cload)
-        refresh = frame % jac_interval == 0 or (f > 0 and contact_set_changed(cload, jsig))
+        # scheduled refresh, or (W-method only) a wheel landed / lifted off during the previous
+        # frame: its output evaluation left the loads of x in cload. RK4 takes only its substep
+        # count from the Jacobian; checking there would make run(n) differ from n calls of
+        # run(1), whose first frame has no such loads (frame_step's per-step check covers
+        # that for the W-method)
+        refresh = frame % jac_interval == 0 or (
+            method == 0 and f > 0 and contact_set_changed(cload, jsig)
+        )
         timing = frame % timing_interval == 0
         # the previous frame's output evaluation holds the forces of x (same friction rows)
         reuse = f > 0

@@ -166,3 +166,19 @@ def test_landing_wheel_refreshes_the_held_jacobian(params):
     else:
         pytest.fail("the rear wheelset did not land within 40 ms")
     assert m.block_jacobian[1, 4, 0] < -1e5
+
+
+@pytest.mark.parametrize("variant", ["realtime", "full"])
+def test_frames_in_one_call_equal_frames_one_by_one(variant):
+    """run(n) and n calls of run(1) (the simulator node's advance path) give the same state,
+    bitwise, through the 850 N release (wheels landing and lifting off, Jacobian refreshes)."""
+    sc = load_scenario("lateral_850_both")
+    n = 2100
+    states = []
+    for chunk in (n, 1):
+        m = RigModel(variant=variant, scenario=sc)  # type: ignore[arg-type]
+        inp, rows = m.scenario_inputs(sc, 0, n)
+        for i in range(0, n, chunk):
+            m.run(inp[i : i + chunk], rows[i : i + chunk])
+        states.append(m.state)
+    np.testing.assert_array_equal(states[0], states[1])
