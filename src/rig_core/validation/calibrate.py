@@ -14,8 +14,10 @@ documented plausible range; two outer passes because the fits interact weakly):
    two car body - bolster coil springs, which with their semi-spacing gives the bogie's yaw
    restraint (2 k_x s^2), the parameter the hunting mode depends on most (a sensitivity scan
    of the other suspension entries moved the linear critical speed by < 2 km/h per factor 3):
-   self-excited hunting onset 5.5 s at 67 km/h from a 1 um imperfection ([P] Sec. 3.3; see
-   :func:`fit_spring_kx` for why not the run-down critical speed). Range
+   self-excited hunting onset 5.5 s at 67 km/h from a 1 um imperfection ([P] Sec. 3.3, a
+   figure of the paper's full model; the real-time and the full variant share the value, so
+   their onset errors are balanced, see :func:`fit_spring_kx`, also for why not the run-down
+   critical speed). Range
    [1e4, 1e6] N/m per spring (bogie yaw stiffness 0.2 - 20 kN m/rad at 1:4, 0.2 - 20 MN m/rad
    full scale: from a soft coil-spring shear up to a friction-restrained freight bogie pivot
    in linear equivalent).
@@ -25,7 +27,9 @@ documented plausible range; two outer passes because the fits interact weakly):
    between about 1.9 and 4.6 mm of wheelset displacement).
 
 The fitted values are written back into the YAML files with their search range and provenance
-("calibrated by rig_core.validation.calibrate on <date> against <target>").
+("calibrated by rig_core.validation.calibrate on <date> against <target>"). Each fitted value is
+rounded to the precision written before the later fits and runs use it (the run-down figure
+is sensitive to the last digits of spring_kx).
 """
 
 from __future__ import annotations
@@ -48,9 +52,11 @@ from rig_core.contact import ContactModel, load_contact_config
 from rig_core.contact import kernels as ck
 from rig_core.contact.model import DEFAULT_CONFIG_PATH as CONTACT_YAML
 from rig_core.model import RigModel, load_parameters, load_scenario
+from rig_core.model.couplings import Variant
 from rig_core.model.parameters import RigParameters, default_parameter_path
 from rig_core.validation import runs as vr
 from rig_core.validation.report import (
+    ONSET_TOL_S,
     PAPER_ADHESION_DRY,
     PAPER_ADHESION_WET,
     PAPER_LATERAL_FRONT_MM,
@@ -147,6 +153,7 @@ def fit_friction(params: RigParameters, log: Callable[[str], None]) -> list[Fit]
             return adh - target
 
         m0, n = _bracketed(f, *rng, xtol=2e-4)
+        m0 = _as_written(m0, ".4f")
         model.set_friction_parameter(name, ck.P_MU0, m0)
         mu[name] = m0
         fits.append(
@@ -179,15 +186,32 @@ def _rundown_speed(params: RigParameters, contact: ContactModel) -> float:
 ONSET_RUN_S = 12.0
 
 
-def _onset(params: RigParameters, contact: ContactModel) -> float:
+def _onset(params: RigParameters, contact: ContactModel, variant: Variant = "realtime") -> float:
     sc = vr.validation_scenario("validation_67_undisturbed", duration=ONSET_RUN_S)
-    m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
-    t = vr.onset_time(vr.run(sc, variant="realtime", model=m, initial_lateral=vr.IMPERFECTION))
+    m = RigModel(params=params, variant=variant, scenario=sc, contact=contact)
+    t = vr.onset_time(vr.run(sc, variant=variant, model=m, initial_lateral=vr.IMPERFECTION))
     return ONSET_RUN_S if math.isnan(t) else t
 
 
-def fit_spring_kx(params: RigParameters, contact: ContactModel, log: Callable[[str], None]) -> Fit:
+def _as_written(value: float, fmt: str) -> float:
+    """``value`` as the YAML file will hold it (the runs after a fit use that value)."""
+    return float(format(value, fmt))
+
+
+def fit_spring_kx(
+    params: RigParameters,
+    contact: ContactModel,
+    log: Callable[[str], None],
+    contact_full: ContactModel | None = None,
+) -> Fit:
     """car_bolster.spring_kx against the self-excited hunting onset at 67 km/h (5.5 s).
+
+    With ``contact_full`` (the three-point model of the same profiles) the fit serves both
+    variants: [P] Sec. 3.3 reports the onset of its full model (SBTR), and both variants share
+    one parameter set, so the root of (t_realtime - 5.5) + (t_full - 5.5) is taken, the
+    spring_kx that puts the two onsets equally far on either side of 5.5 s (the real-time
+    variant hunts earlier: its linear critical speed is 2 - 3 km/h lower). Without it, the
+    real-time onset alone.
 
     Why not the run-down critical speed: the model's hunting has no hysteresis (its run-down
     critical speed equals its linear critical speed within a few km/h), so fitting the
@@ -198,18 +222,32 @@ def fit_spring_kx(params: RigParameters, contact: ContactModel, log: Callable[[s
     """
 
     def f(kx: float) -> float:
-        t = _onset(params.replace(car_bolster__spring_kx=kx), contact)
-        log(f"  car_bolster.spring_kx {kx:.4g} -> onset at 67 km/h {t:.2f} s")
-        return t - PAPER_ONSET_67_S
+        p = params.replace(car_bolster__spring_kx=kx)
+        t = _onset(p, contact)
+        if contact_full is None:
+            log(f"  car_bolster.spring_kx {kx:.4g} -> onset at 67 km/h {t:.2f} s")
+            return t - PAPER_ONSET_67_S
+        t_full = _onset(p, contact_full, "full")
+        log(
+            f"  car_bolster.spring_kx {kx:.4g} -> onset at 67 km/h {t:.2f} s (real-time), "
+            f"{t_full:.2f} s (full)"
+        )
+        return (t - PAPER_ONSET_67_S) + (t_full - PAPER_ONSET_67_S)
 
     kx, n = _bracketed(f, *RANGE_SPRING_KX, xtol=0.002, log=True)
-    t = f(kx) + PAPER_ONSET_67_S
+    kx = _as_written(kx, ".4g")
+    f(kx)  # logs the onsets at the value written
+    t = _onset(params.replace(car_bolster__spring_kx=kx), contact)
+    what = (
+        "real-time model"
+        if contact_full is None
+        else "errors of the real-time and full models summing to 0; achieved: real-time"
+    )
     return Fit(
         "car_bolster.spring_kx",
         kx,
         *RANGE_SPRING_KX,
-        f"self-excited hunting onset {PAPER_ONSET_67_S} s at 67 km/h (real-time model, "
-        f"1 um imperfection)",
+        f"self-excited hunting onset {PAPER_ONSET_67_S} s at 67 km/h ({what}, 1 um imperfection)",
         t,
         n + 1,
     )
@@ -235,6 +273,7 @@ def fit_root_u(
         return y - PAPER_LATERAL_FRONT_MM
 
     u, n = _bracketed(f, *RANGE_ROOT_U, xtol=1e-5)
+    u = _as_written(u, ".6f")
     y = f(u) + PAPER_LATERAL_FRONT_MM
     return Fit(
         "profile.root_u",
@@ -254,16 +293,20 @@ class CrownStage:
     root_fit: Fit
     kx_fit: Fit
     rundown_kmh: float
+    onset_full_s: float  #: full-variant onset at 67 km/h with the fitted values [s]
 
 
 def crown_stage(params: RigParameters, crown: float, log: Callable[[str], None]) -> CrownStage:
     """For a roller crown radius: fit root_u (850 N front) and spring_kx (onset), run down."""
     root_fit = fit_root_u(params, log, crown)
     contact = _contact(root_fit.value, 1, crown)
-    kx_fit = fit_spring_kx(params, contact, log)
-    rd = _rundown_speed(params.replace(car_bolster__spring_kx=kx_fit.value), contact)
+    contact_full = _contact(root_fit.value, 3, crown)
+    kx_fit = fit_spring_kx(params, contact, log, contact_full)
+    p = params.replace(car_bolster__spring_kx=kx_fit.value)
+    rd = _rundown_speed(p, contact)
+    t_full = _onset(p, contact_full, "full")
     log(f"  roller_crown_radius {crown * 1e3:.2f} mm -> run-down critical speed {rd:.2f} km/h")
-    return CrownStage(crown, root_fit, kx_fit, rd)
+    return CrownStage(crown, root_fit, kx_fit, rd, t_full)
 
 
 CROWN_GRID_STEP = 0.0025  # m
@@ -286,8 +329,10 @@ def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, C
     not monotonic in the crown radius (whether the car-body pulse starts the flange limit cycle
     at 67 km/h changes between neighbouring crowns). Each grid point refits profile.root_u
     (850 N front 3.5 mm) and car_bolster.spring_kx (onset 5.5 s at 67 km/h); admissible points
-    also keep the 35 km/h disturbed run stable and the 54.6 km/h disturbed run hunting; the
-    admissible point nearest 31 km/h wins.
+    also keep the 35 km/h disturbed run stable and the 54.6 km/h disturbed run hunting, and
+    both variants' onsets within the validation tolerance ONSET_TOL_S of 5.5 s (the onset fit
+    can only balance the two: above a 140 mm crown the gap between them grows beyond twice the
+    tolerance); the admissible point nearest 31 km/h wins.
     """
     lo, hi = RANGE_CROWN
     n = round((hi - lo) / CROWN_GRID_STEP)
@@ -299,8 +344,15 @@ def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, C
         o35, o54 = _constant_speed_outcomes(
             params.replace(car_bolster__spring_kx=st.kx_fit.value), contact
         )
-        ok = o35 == "stable" and o54 == "hunting"
-        log(f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54} -> admissible {ok}")
+        onsets_ok = all(
+            abs(t - PAPER_ONSET_67_S) <= ONSET_TOL_S for t in (st.kx_fit.achieved, st.onset_full_s)
+        )
+        ok = o35 == "stable" and o54 == "hunting" and onsets_ok
+        log(
+            f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54}, onsets "
+            f"{st.kx_fit.achieved:.2f} s (real-time) / {st.onset_full_s:.2f} s (full) -> "
+            f"admissible {ok}"
+        )
         err = abs(st.rundown_kmh - PAPER_RUNDOWN_RT_KMH)
         if ok and (best is None or err < best[0]):
             best = (err, st)

@@ -1,0 +1,45 @@
+"""The calibration command writes exactly the values its later fits and runs used.
+
+The run-down figure is sensitive to the last digits of car_bolster.spring_kx (31.6 km/h with
+the unrounded fit, n/a with the value rounded to the 4 significant digits written; issue 9),
+so every fitted value is rounded to its written precision before it is used downstream.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from rig_core.contact import load_contact_config
+from rig_core.contact.model import DEFAULT_CONFIG_PATH
+from rig_core.model import load_parameters
+from rig_core.model.parameters import default_parameter_path
+from rig_core.validation import calibrate as cal
+
+
+@pytest.mark.parametrize(
+    ("fmt", "value"),
+    [(".4g", 249_581.37), (".6f", 0.004178349), (".4f", 0.201_93)],
+)
+def test_values_as_written_round_trip_through_the_files(tmp_path, fmt, value):
+    v = cal._as_written(value, fmt)
+    assert v != value  # the examples do need rounding
+    assert cal._as_written(v, fmt) == v
+    par = tmp_path / "rig_parameters.yaml"
+    con = tmp_path / "contact.yaml"
+    shutil.copy(default_parameter_path(), par)
+    shutil.copy(DEFAULT_CONFIG_PATH, con)
+    if fmt == ".4g":
+        fit = cal.Fit("car_bolster.spring_kx", v, 1e4, 1e6, "test", 5.5, 1)
+        cal.write_parameter_fit(fit, "2026-12-13", par)
+        assert load_parameters(par).f("car_bolster.spring_kx") == v
+    elif fmt == ".6f":
+        fit = cal.Fit("profile.root_u", v, 0.004, 0.0075, "test", 3.5, 1)
+        cal.write_contact_fits([fit], "2026-12-13", con)
+        assert load_contact_config(con).profile["root_u"] == v
+    else:
+        fit = cal.Fit("rig_dry.mu0", v, 0.1, 0.55, "test", 0.19, 1)
+        cal.write_contact_fits([fit], "2026-12-13", con)
+        cfg = load_contact_config(con)
+        assert cfg.friction_sets["rig_dry"].mu0 == v
