@@ -24,9 +24,12 @@ Integrators (fixed step h, ``n_steps`` per output frame):
   Hundsdorfer, SIAM J. Sci. Comput. 20 (1999) 1456-1480), with gamma = 1 + 1/sqrt(2):
   W k1 = f(y), W k2 = f(y + h k1) - 2 k1, y+ = y + 3/2 h k1 + 1/2 h k2, W = I - gamma h J.
   It is second order for ANY matrix J, and for J = 0 it is exactly Heun's method. J is the
-  Jacobian of the contact-coupled block of each wheelset (z, roll and the rates vx, vy, vz,
-  roll, yaw, spin and both roller spins), taken by finite differences of the contact kernel at
-  the start of a frame and held (refreshed every ``jacobian_interval`` frames).
+  Jacobian of the contact-coupled block of each wheelset (z, roll, the rates vx, vy, vz,
+  roll, yaw, spin, both roller spins, and y: on a flange contact at 60-70 degrees the Hertz
+  stiffness acts mostly laterally, tan^2(gamma) = 3 to 7.5 times its vertical part), taken by
+  finite differences of the contact kernel at the start of a frame and held (refreshed every
+  ``jacobian_interval`` frames, and at once when a wheel lands on or lifts off its roller:
+  ``contact_set_changed``).
 * ``frame_rk4`` (full variant): classical Runge-Kutta 4 with ``n_sub`` equal substeps per step,
   where n_sub is chosen from the spectral radius of the same Jacobian so that
   h/n_sub * rho <= rho_target (RK4 is stable on the negative real axis to 2.78); n_sub = 1
@@ -89,8 +92,9 @@ PH_INTEGRATOR = 3
 PH_OUTPUT = 4
 N_PHASES = 5
 
-#: Size of the linearly implicit block per wheelset.
-N_FAST = 10
+#: Size of the linearly implicit block per wheelset: z, roll, the rates of x, y, z, roll, yaw,
+#: spin, the two roller spin rates, and y (block row/column 10).
+N_FAST = 11
 
 FAULT_NONE = 0
 FAULT_NAN = 1
@@ -468,7 +472,8 @@ def rhs(  # type: ignore[no-untyped-def]
 
 #: Length of the per-side contribution buffers of fast_jacobian (2 sides x 7 rows, padded).
 N_JBUF = 16
-#: ws entry perturbed by block column j (j < 8); columns 8, 9 are the roller spin rates.
+#: ws entry perturbed by block column j (j < 8); columns 8, 9 are the roller spin rates,
+#: column 10 is ws[WS_Y] (the lateral position).
 _JAC_WS = (
     ck.WS_Z,
     ck.WS_ROLL,
@@ -528,6 +533,34 @@ def _assemble_block_acc(ws, c, acc):  # type: ignore[no-untyped-def]
         acc[2 + r] = (0.0 + c[r]) + c[7 + r]
     acc[8] = c[6]
     acc[9] = c[13]
+    acc[10] = ws[ck.WS_VY]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _wheel_in_contact(cload, k):  # type: ignore[no-untyped-def]
+    """1.0 when wheel k has at least one active contact point in its load cload[k], else 0.0.
+
+    The contact kernel zeroes the load and adds only active points (normal force > 0, whose
+    lateral and vertical components cannot both vanish), so the test is exact.
+    """
+    return 1.0 if cload[k, ck.L_FY] != 0.0 or cload[k, ck.L_FZ] != 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def contact_set_changed(cload, jsig):  # type: ignore[no-untyped-def]
+    """True when the loads cload (of the current state) have another contact set than jsig.
+
+    A wheel that lifts off or lands switches its Hertz stiffness (about 2e8 N/m) off or on.
+    The held block Jacobian then misses (or keeps) that stiff mode: after a landing the
+    W-method degenerates to explicit Heun on the undamped-like contact oscillation
+    (h omega about 1 to 1.5 at 0.25 ms, where Heun amplifies by 1.02 to 1.16 per step), which
+    launched a landing wheelset in the 850 N runs. The frame kernel refreshes the Jacobian at
+    such an event instead of waiting for the next jacobian_interval frame.
+    """
+    changed = False
+    for k in range(4):  # a loop, not any(<generator>): compiled without NRT
+        changed = changed or _wheel_in_contact(cload, k) != jsig[k]
+    return changed
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -547,17 +580,20 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     cload,
     ccont,
     jac,
+    jsig,
     c0,
     c1,
     acc0,
     acc1,
 ):
-    """Finite-difference Jacobian jac[w] (10 x 10) of the contact-coupled block of wheelset w.
+    """Finite-difference Jacobian jac[w] (11 x 11) of the contact-coupled block of wheelset w.
 
-    Block order: z, roll, and the rates of x, y, z, roll, yaw, spin, roller left, roller right.
+    Block order: z, roll, the rates of x, y, z, roll, yaw, spin, roller left, roller right, y.
     One-sided differences; each column perturbs one entry of the wheelset kinematics ws (or
     one roller's spin rate, which only its own wheel sees, so the other wheel is not
     re-evaluated). The drive and brake contributions to the diagonal are added analytically.
+    jsig: float64[4], overwritten with the contact set the Jacobian was taken in (per wheel 1.0
+    in contact, 0.0 not; see contact_set_changed).
     c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
     """
     r0 = mp[M_R0]
@@ -576,7 +612,7 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
         for jj in range(N_FAST + 1):
             j = jj - 1
             step = 0.0
-            if j == 0:
+            if j in (0, 10):
                 step = 1.0e-8
             elif j == 1:
                 step = 1.0e-8 / b0
@@ -584,18 +620,18 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 step = dv / b0
             elif j == 7:
                 step = dv / r0
-            elif j >= 8:
+            elif j in (8, 9):
                 step = dv / rr
             elif j > 0:
                 step = dv
             c = c0 if j < 0 else c1
-            iw = _JAC_WS[j] if 0 <= j < 8 else -1
+            iw = _JAC_WS[j] if 0 <= j < 8 else (ck.WS_Y if j == 10 else -1)
             orig = 0.0
             if iw >= 0:
                 orig = ws[iw]
                 ws[iw] = orig + step
             for s in range(2):
-                if j >= 8 and s != j - 8:
+                if j in (8, 9) and s != j - 8:
                     # a roller spin rate is seen by its own wheel only: reuse the other side
                     for r in range(7):
                         c1[7 * s + r] = c0[7 * s + r]
@@ -608,6 +644,8 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 )
             if j < 0:
                 _assemble_block_acc(ws, c0, acc0)
+                for sd in range(2):
+                    jsig[2 * w + sd] = _wheel_in_contact(cload, 2 * w + sd)
                 continue
             _assemble_block_acc(ws, c1, acc1)
             if iw >= 0:
@@ -800,6 +838,7 @@ def frame_step(  # type: ignore[no-untyped-def]
     tacc,
     fidx,
     jac,
+    jsig,
     lu,
     piv,
     tmpn,
@@ -820,6 +859,9 @@ def frame_step(  # type: ignore[no-untyped-def]
     method 0: linearly implicit Heun (ROS2 W-method, real-time variant);
     method 1: RK4 with nsub[0] substeps per step (full variant).
     refresh: recompute the block Jacobian (and the LU factors / substep count) first.
+    jsig: contact set of the held Jacobian (fast_jacobian). Method 0 also refreshes it before
+    a step whose start state has another contact set (contact_set_changed): a wheel landing
+    within the frame does not wait for the next frame (method 1 keeps the schedule).
     reuse: F6, troll and aux[A_MY] already hold the contact and coupling forces of x with the
     current friction rows (the previous frame's output evaluation): the first stage only
     redoes the input-dependent mass phase (bitwise the same derivative).
@@ -850,6 +892,7 @@ def frame_step(  # type: ignore[no-untyped-def]
             cload,
             ccont,
             jac,
+            jsig,
             acc0,
             acc1,
             tmpn,
@@ -913,6 +956,38 @@ def frame_step(  # type: ignore[no-untyped-def]
                     timing,
                     False,
                 )
+            # cload holds the loads of x here (from rhs; with reuse from the previous output
+            # evaluation, already checked by run_frames): a wheel that landed or lifted off
+            # since the Jacobian was taken gets a fresh one before this step's solve
+            if not (st == 0 and (refresh or reuse)) and contact_set_changed(cload, jsig):
+                tj = 0
+                if timing:
+                    tj = mono_ns()
+                fast_jacobian(
+                    x,
+                    mp,
+                    mass6,
+                    pmap,
+                    geom,
+                    y_min,
+                    dy,
+                    prm_tab,
+                    wrow,
+                    P6,
+                    V6,
+                    ws,
+                    cload,
+                    ccont,
+                    jac,
+                    jsig,
+                    acc0,
+                    acc1,
+                    tmpn,
+                    tmpn2,
+                )
+                lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
+                if timing:
+                    tacc[PH_CONTACT] += mono_ns() - tj
             for i in range(n_state):
                 k1[i] = f1[i]
             solve_blocks(k1, fidx, lu, piv, tmpn)
@@ -1253,6 +1328,7 @@ def run_frames(  # type: ignore[no-untyped-def]
     tacc,
     fidx,
     jac,
+    jsig,
     lu,
     piv,
     tmpn,
@@ -1286,7 +1362,14 @@ def run_frames(  # type: ignore[no-untyped-def]
         for k in range(4):
             wrow[k] = wrow_seq[f, k]
         inp = inp_seq[f]
-        refresh = frame % jac_interval == 0
+        # scheduled refresh, or (W-method only) a wheel landed / lifted off during the previous
+        # frame: its output evaluation left the loads of x in cload. RK4 takes only its substep
+        # count from the Jacobian; checking there would make run(n) differ from n calls of
+        # run(1), whose first frame has no such loads (frame_step's per-step check covers
+        # that for the W-method)
+        refresh = frame % jac_interval == 0 or (
+            method == 0 and f > 0 and contact_set_changed(cload, jsig)
+        )
         timing = frame % timing_interval == 0
         # the previous frame's output evaluation holds the forces of x (same friction rows)
         reuse = f > 0
@@ -1344,6 +1427,7 @@ def run_frames(  # type: ignore[no-untyped-def]
             tacc,
             fidx,
             jac,
+            jsig,
             lu,
             piv,
             tmpn,

@@ -81,6 +81,7 @@ def _block_acc(cm, prm_rows, mass6, mp, ws, om_l, om_r, w):
     acc = np.zeros(kern.N_FAST)
     acc[0] = ws[ck.WS_VZ]
     acc[1] = ws[ck.WS_ROLL_RATE]
+    acc[10] = ws[ck.WS_VY]
     b = 4 + w
     for s, om in ((0, om_l), (1, om_r)):
         load = np.zeros(6)
@@ -118,7 +119,8 @@ def test_block_jacobian_equals_column_differences(variant):
         om_l, om_r = x[ROLLER0 + 2 * w], x[ROLLER0 + 2 * w + 1]
         acc0 = _block_acc(cm, prm_rows, mass6, mp, ws0, om_l, om_r, w)
         dv = 1.0e-6 * max(abs(om_l * rr), 1.0)
-        steps = [1e-8, 1e-8 / b0, dv, dv, dv, dv / b0, dv / b0, dv / r0, dv / rr, dv / rr]
+        steps = [1e-8, 1e-8 / b0, dv, dv, dv, dv / b0, dv / b0, dv / r0, dv / rr, dv / rr, 1e-8]
+        assert len(steps) == kern.N_FAST
         ref = np.zeros((kern.N_FAST, kern.N_FAST))
         for j, step in enumerate(steps):
             ws, ol, orr = ws0.copy(), om_l, om_r
@@ -128,8 +130,10 @@ def test_block_jacobian_equals_column_differences(variant):
                 ws[ck.WS_SPIN] += step
             elif j == 8:
                 ol += step
-            else:
+            elif j == 9:
                 orr += step
+            else:
+                ws[ck.WS_Y] += step
             ref[:, j] = (_block_acc(cm, prm_rows, mass6, mp, ws, ol, orr, w) - acc0) / step
         ref[8, 8] -= mp[kern.M_KP] / mp[kern.M_I_ROLLER]
         ref[9, 9] -= mp[kern.M_KP] / mp[kern.M_I_ROLLER]
@@ -138,3 +142,43 @@ def test_block_jacobian_equals_column_differences(variant):
         np.testing.assert_allclose(jac[w], ref, rtol=0.0, atol=1e-9 * scale.max())
         # column-wise as well: every column agrees to 1e-9 of its own size
         assert np.all(np.max(np.abs(jac[w] - ref), axis=0) <= 1e-9 * scale)
+
+
+def test_landing_wheel_refreshes_the_held_jacobian(params):
+    """A wheelset dropped onto its rollers: the Jacobian taken in the air has no contact
+    stiffness; the landing refreshes it at once, not at the next jacobian_interval frame."""
+    sc = load_scenario("validation_35_undisturbed")
+    p = params.replace(integration__jacobian_interval=1000)  # scheduled only at frame 0
+    m = RigModel(params=p, variant="realtime", scenario=sc)
+    x = m.initial_state(sc.initial_speed)
+    x[STATE_INDEX["wheelset_rear.z"]] += 1.5e-3
+    m.set_state(x)
+    out = m.advance(1, sc.inputs_at(m.sim_time))
+    assert not np.any(out.contacts[6:12, 0] > 0.5)  # rear wheels in the air
+    # rows/cols 0: z; 4: z rate. Nothing vertical from the contact in the air
+    assert m.block_jacobian[1, 4, 0] == 0.0
+    front = m.block_jacobian[0, 4, 0]
+    assert front < -1e6  # the front wheels stand on their rollers: Hertz stiffness / mass
+    for _ in range(40):
+        out = m.advance(1, sc.inputs_at(m.sim_time))
+        if np.any(out.contacts[6:12, 0] > 0.5):
+            break
+    else:
+        pytest.fail("the rear wheelset did not land within 40 ms")
+    assert m.block_jacobian[1, 4, 0] < -1e5
+
+
+@pytest.mark.parametrize("variant", ["realtime", "full"])
+def test_frames_in_one_call_equal_frames_one_by_one(variant):
+    """run(n) and n calls of run(1) (the simulator node's advance path) give the same state,
+    bitwise, through the 850 N release (wheels landing and lifting off, Jacobian refreshes)."""
+    sc = load_scenario("lateral_850_both")
+    n = 2100
+    states = []
+    for chunk in (n, 1):
+        m = RigModel(variant=variant, scenario=sc)  # type: ignore[arg-type]
+        inp, rows = m.scenario_inputs(sc, 0, n)
+        for i in range(0, n, chunk):
+            m.run(inp[i : i + chunk], rows[i : i + chunk])
+        states.append(m.state)
+    np.testing.assert_array_equal(states[0], states[1])
