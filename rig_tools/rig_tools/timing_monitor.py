@@ -195,12 +195,16 @@ class TimingMonitor(Node):
         # The 1 kHz streams are taken in batches from a node no executor spins (rig_tools.raw_io):
         # one wake-up per poll instead of one per sample.
         self._io = RawIo(self)
-        # in this order in poll()
+        # Taken in this order in poll(). Commands first: a command taken now answers a state
+        # that was received before it, so the state take after it finds that state (in this
+        # poll at the latest). With states taken first, a state received between the two
+        # takes missed the poll that took the command answering it, and that command went
+        # unmatched (about 3 % of the commands of a 1 kHz run).
         self._readers: list[RawReader] = [
+            self._io.reader(BrakeCommand, contract.BRAKE_COMMAND, qos),
             self._io.reader(StepTiming, contract.STEP_TIMING, qos),
             self._io.reader(RigState, contract.RIG_STATE, qos),
             self._io.reader(JointState, contract.JOINT_STATES, qos),
-            self._io.reader(BrakeCommand, contract.BRAKE_COMMAND, qos),
         ]
         self._timing_fields = LayoutReader(StepTiming, [
             "sequence", "frame_start_ns", "deadline_ns", "lateness_ns", "overrun", "total_ns",
@@ -239,7 +243,7 @@ class TimingMonitor(Node):
         for reader in self._readers:
             taken = list(reader.take())
             batches.append(([d for d, _ in taken], [r + to_steady for _, r in taken]))
-        (timing, timing_t), (states, state_t), (joints, joint_t), (commands, command_t) = batches
+        (commands, command_t), (timing, timing_t), (states, state_t), (joints, joint_t) = batches
         if timing:
             self._on_timing(timing, timing_t)
         if joints:

@@ -23,7 +23,7 @@ from rig_msgs.msg import BrakeCommand, RigState, StepTiming
 from rig_tools import contract, timing_monitor
 
 MS = 1_000_000
-TOPICS = (StepTiming, RigState, JointState, BrakeCommand)  # the monitor's reader order
+TOPICS = (StepTiming, RigState, JointState, BrakeCommand)  # the index of each topic here
 
 
 class Feed:
@@ -144,8 +144,8 @@ def test_batched_poll_equals_the_per_sample_reference(
     try:
         node = timing_monitor.TimingMonitor(context=context, clock=clock)
         feeds = [Feed() for _ in TOPICS]
-        for reader, feed in zip(node._readers, feeds, strict=True):
-            reader.take = feed.take  # type: ignore[method-assign]
+        for reader in node._readers:
+            reader.take = feeds[TOPICS.index(reader.msg_type)].take  # type: ignore[method-assign]
         reference = Reference(node, clock)
         index = [0, 0, 0, 0]
         end = samples[1][0][1]
@@ -183,6 +183,61 @@ def test_batched_poll_equals_the_per_sample_reference(
         assert node.streams[timing_monitor.SIM_FRAME].summary("run").samples_lost > 0
         node._check()  # a report is due (the clock is far past the first report time)
         assert node.level_counts and node._last_report == now[0]
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+class ArrivingFeed:
+    """A reader whose take hands out the samples received by the time of the take; every take
+    advances the clock of the poll by ``take_ns`` (the takes of one poll are not simultaneous)."""
+
+    def __init__(self, samples: list[tuple[bytes, int]], clock: list[int], take_ns: int) -> None:
+        self.samples, self.clock, self.take_ns = samples, clock, take_ns
+        self.next = 0
+
+    def take(self) -> Iterator[tuple[bytes, int]]:
+        start = self.next
+        while self.next < len(self.samples) and self.samples[self.next][1] <= self.clock[0]:
+            self.next += 1
+        self.clock[0] += self.take_ns
+        yield from self.samples[start:self.next]
+
+
+def test_a_command_finds_its_state_received_during_the_same_poll(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """States at k ms, their commands 0.3 ms later; the four takes of a poll 0.4 ms apart, so
+    states keep arriving between the takes. Every command must be matched."""
+    now = [0]
+    monkeypatch.setattr(timing_monitor, "time", types.SimpleNamespace(time_ns=lambda: now[0]))
+    t0 = 10**12
+    states: list[tuple[bytes, int]] = []
+    commands: list[tuple[bytes, int]] = []
+    for k in range(1, 400):
+        state = RigState(sequence=k, friction_set="rig_wet", healthy=True)
+        stamp(state, k * MS)
+        states.append((serialize_message(state), t0 + k * MS))
+        cmd = BrakeCommand(state_sequence=k, compute_time_ns=1000)
+        stamp(cmd, k * MS)
+        commands.append((serialize_message(cmd), t0 + k * MS + 300_000))
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = timing_monitor.TimingMonitor(context=context, clock=lambda: now[0])
+        feeds = {RigState: states, BrakeCommand: commands}
+        for reader in node._readers:
+            samples = feeds.get(reader.msg_type, [])
+            reader.take = ArrivingFeed(samples, now, 400_000).take  # type: ignore[method-assign]
+        poll_at = t0 + 3 * MS + 150_000  # between a state and its command
+        while poll_at < t0 + 405 * MS:
+            now[0] = poll_at
+            node.poll()
+            poll_at += 7 * MS + 130_000  # polls fall at every phase of the frame
+        assert node.matcher.unmatched == 0
+        assert node.matcher.matched == len(commands)
+        summary = node.streams[timing_monitor.CONTROLLER].summary("run")
+        assert summary.latency_max_ns == 300_000
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
