@@ -239,12 +239,13 @@ class RigModel:
             float(self.initial_state()[int(self._act_idx)]) if self._act_idx >= 0 else 0.0
         )
         self._args = self._kernel_args()  # the arrays persist: build the tuple once
-        self._iy = (STATE_INDEX["wheelset_front.y"], STATE_INDEX["wheelset_rear.y"])
-        self._iyaw = (STATE_INDEX["wheelset_front.yaw"], STATE_INDEX["wheelset_rear.yaw"])
         # state entries a frame reports, gathered in one step: roller speeds (4), wheelset
         # speeds (2), wheelset lateral (2), wheelset yaw (2)
+        lateral_yaw = [
+            STATE_INDEX[f"wheelset_{w}.{dof}"] for dof in ("y", "yaw") for w in ("front", "rear")
+        ]
         self._out_index = np.array(
-            [*range(ROLLER0, ROLLER0 + 4), *range(SPIN0, SPIN0 + 2), *self._iy, *self._iyaw],
+            [*range(ROLLER0, ROLLER0 + 4), *range(SPIN0, SPIN0 + 2), *lateral_yaw],
             dtype=np.intp,
         )
         self._torque_index = np.r_[
