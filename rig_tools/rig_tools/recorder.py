@@ -276,7 +276,6 @@ class Recorder(Node):
         self.thread.join()
         return self.thread.error
 
-
     def close_run(self) -> int:
         """End the recording (:meth:`finish`), log how it went; the process exit code."""
         error = self.finish()
