@@ -105,13 +105,7 @@ class _Series:
         self._n += 1
         self._sum += v
         self._int_n += 1
-        # The run's extremes bound the interval's: test the interval first (1 kHz path).
-        if v > self._int_max:
-            self._int_max = v
-            self._max = max(self._max, v)
-        if v < self._int_min:
-            self._int_min = v
-            self._min = min(self._min, v)
+        self._extend_extremes(v, v)
 
     def add_many(self, values: list[int]) -> None:
         """``add`` of every element of ``values`` in order."""
@@ -119,11 +113,13 @@ class _Series:
         if n == 0:
             return
         self._ring.extend(values)
-        hi = max(values)
-        lo = min(values)
         self._n += n
         self._sum += sum(values)
         self._int_n += n
+        self._extend_extremes(max(values), min(values))
+
+    def _extend_extremes(self, hi: int, lo: int) -> None:
+        # The run's extremes bound the interval's: test the interval first (1 kHz path).
         if hi > self._int_max:
             self._int_max = hi
             self._max = max(self._max, hi)
