@@ -357,4 +357,9 @@ def stamp_ns(data: bytes) -> int:
     """``header.stamp`` of a serialized message whose first field is a std_msgs/Header [ns]."""
     sec = int.from_bytes(data[4:8], "little", signed=True)
     nanosec = int.from_bytes(data[8:12], "little")
+    return time_ns(sec, nanosec)
+
+
+def time_ns(sec: int, nanosec: int) -> int:
+    """A builtin_interfaces/Time given as its two fields, in ns."""
     return sec * 1_000_000_000 + nanosec

@@ -15,6 +15,8 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from rig_tools.cdr import time_ns
+
 # --- topics --------------------------------------------------------------------------------
 JOINT_STATES: Final = "/rig/joint_states"
 RIG_STATE: Final = "/rig/state"
@@ -97,7 +99,7 @@ TOPIC_QOS: Final = {
 
 def stamp_to_ns(stamp: object) -> int:
     """``builtin_interfaces/Time`` -> integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
+    return time_ns(int(stamp.sec), int(stamp.nanosec))  # type: ignore[attr-defined]
 
 
 def ns_to_stamp(ns: int, stamp: object) -> None:

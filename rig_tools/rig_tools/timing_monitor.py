@@ -50,7 +50,7 @@ from rig_core.timing import (
     evaluate_rtf,
 )
 from rig_msgs.msg import BrakeCommand, RigState, StepTiming
-from rig_tools import contract, diagnostics
+from rig_tools import cdr, contract, diagnostics
 from rig_tools.cdr import LayoutReader
 from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
@@ -67,10 +67,6 @@ SIM_FRAME = "sim_frame"
 CONTROLLER = "controller"
 RTF = "real_time_factor"
 MS = 1_000_000
-
-
-def _stamp_ns(sec: int, nanosec: int) -> int:
-    return sec * 1_000_000_000 + nanosec
 
 
 def _ms(ns: float | None) -> float | str:
@@ -258,7 +254,7 @@ class TimingMonitor(Node):
         command_stamp: list[int] = []
         if commands:
             sec, nanosec, command_seq, compute_ns = self._command_fields.read_many(commands)
-            command_stamp = list(map(_stamp_ns, sec, nanosec))
+            command_stamp = list(map(cdr.time_ns, sec, nanosec))
         latency = self.matcher.batch(
             state_sequence=state_seq, state_stamp_ns=state_stamp, state_t_ns=state_t,
             command_state_sequence=command_seq, command_stamp_ns=command_stamp,
@@ -285,7 +281,7 @@ class TimingMonitor(Node):
 
     def _on_states(self, data: list[bytes], t_ns: list[int]) -> tuple[list[int], list[int]]:
         sec, nanosec, seq = self._state_fields.read_many(data)
-        stamp = list(map(_stamp_ns, sec, nanosec))
+        stamp = list(map(cdr.time_ns, sec, nanosec))
         self.streams[contract.RIG_STATE].record_many(t_ns=t_ns, sequence=seq)
         self.rtf.record_many(sim_ns=stamp, steady_ns=t_ns)
         return seq, stamp
@@ -293,7 +289,7 @@ class TimingMonitor(Node):
     def _on_joints(self, data: list[bytes], t_ns: list[int]) -> None:
         sec, nanosec = self._joint_fields.read_many(data)
         frame = self.frame_ns
-        frames = [round(_stamp_ns(s, ns) / frame) for s, ns in zip(sec, nanosec, strict=True)]
+        frames = [round(cdr.time_ns(s, ns) / frame) for s, ns in zip(sec, nanosec, strict=True)]
         self.streams[contract.JOINT_STATES].record_many(t_ns=t_ns, sequence=frames)
 
     # --- grading and reporting --------------------------------------------------------------
