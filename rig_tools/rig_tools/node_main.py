@@ -42,6 +42,29 @@ def spin_until_stopped(*nodes: Node, stop: threading.Event, executor: Any) -> No
             break
 
 
+def spin_then_close(*nodes: Any, stop: threading.Event) -> int:
+    """Spin ``nodes`` on one EventsExecutor until stopped, then end each one's run in order
+    (``close_run()``, which returns its exit code; each runs even if one before it raised);
+    the process exit code is the largest of them."""
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor()
+    codes: list[int] = []
+    try:
+        spin_until_stopped(*nodes, stop=stop, executor=executor)
+    finally:
+        executor.shutdown()
+        error: BaseException | None = None
+        for node in nodes:
+            try:
+                codes.append(node.close_run())
+            except BaseException as exc:  # the others still close; the first error is raised
+                error = error or exc
+        if error is not None:
+            raise error
+    return max(codes)
+
+
 def run_nodes(
     name: str,
     args: Sequence[str] | None,

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from rclpy.node import Node
 
 from rig_tools.bag import BagError
-from rig_tools.node_main import run_nodes, spin_until_stopped
+from rig_tools.node_main import run_nodes, spin_then_close
 from rig_tools.params import EXIT_CONFIG
 from rig_tools.recorder import Recorder
 from rig_tools.timing_monitor import TimingMonitor
@@ -33,21 +33,8 @@ PROCESS_NAME = "observers"
 
 
 def _observe(nodes: list[Node], stop: threading.Event) -> int:
-    from rclpy.experimental import EventsExecutor
-
     monitor, recorder = nodes
-    assert isinstance(monitor, TimingMonitor) and isinstance(recorder, Recorder)
-    executor = EventsExecutor()
-    recorder_code = monitor_code = 1
-    try:
-        spin_until_stopped(monitor, recorder, stop=stop, executor=executor)
-    finally:
-        try:
-            recorder_code = recorder.close_run()  # the bag first: it is what a run leaves
-        finally:
-            executor.shutdown()
-            monitor_code = monitor.close_run()
-    return max(recorder_code, monitor_code)
+    return spin_then_close(recorder, monitor, stop=stop)  # the bag first: what a run leaves
 
 
 def main(args: Sequence[str] | None = None) -> int:

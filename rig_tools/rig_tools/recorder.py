@@ -32,7 +32,7 @@ from rig_tools.bag import (
     make_typestore,
     msg_dirs_of_packages,
 )
-from rig_tools.node_main import run_node, spin_until_stopped
+from rig_tools.node_main import run_node, spin_then_close
 from rig_tools.params import (
     EXIT_CONFIG,
     ConfigError,
@@ -290,15 +290,7 @@ class Recorder(Node):
 
 
 def _record(node: Recorder, stop: threading.Event) -> int:
-    from rclpy.experimental import EventsExecutor
-
-    executor = EventsExecutor()
-    try:
-        spin_until_stopped(node, stop=stop, executor=executor)
-    finally:
-        code = node.close_run()
-        executor.shutdown()
-    return code
+    return spin_then_close(node, stop=stop)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -52,7 +52,7 @@ from rig_core.timing import (
 from rig_msgs.msg import BrakeCommand, RigState, StepTiming
 from rig_tools import cdr, contract, diagnostics
 from rig_tools.cdr import LayoutReader
-from rig_tools.node_main import run_node, spin_until_stopped
+from rig_tools.node_main import run_node, spin_then_close
 from rig_tools.params import (
     ConfigError,
     declare_bool,
@@ -434,15 +434,7 @@ class TimingMonitor(Node):
 
 
 def _monitor(node: TimingMonitor, stop: threading.Event) -> int:
-    from rclpy.experimental import EventsExecutor
-
-    executor = EventsExecutor()
-    try:
-        spin_until_stopped(node, stop=stop, executor=executor)
-    finally:
-        executor.shutdown()
-        code = node.close_run()
-    return code
+    return spin_then_close(node, stop=stop)
 
 
 def main(args: Sequence[str] | None = None) -> int:
