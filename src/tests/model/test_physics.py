@@ -75,6 +75,11 @@ def test_quasi_static_lateral_yaws_the_bogie(params):
     assert abs(yaw_f) > 1e-5 and abs(yaw_r) > 1e-5 and abs(sf_yaw) > 1e-5
 
 
+def _refined(div: int, **kwargs):
+    """A model whose step is the nominal 0.25 ms / div (frames stay 1 ms: 4 * div steps)."""
+    return RigModel(step_size=0.25e-3 / div, steps_per_frame=4 * div, **kwargs)
+
+
 def _short_braking(release: float = 0.35):
     return parse_scenario(
         "short_braking",
@@ -102,13 +107,7 @@ def test_braking_step_convergence_and_reference(params):
     sc = _short_braking()
     out = {}
     for div in (1, 2, 16):
-        m = RigModel(
-            params=params,
-            variant="realtime",
-            scenario=sc,
-            step_size=0.25e-3 / div,
-            steps_per_frame=4 * div,
-        )
+        m = _refined(div, params=params, variant="realtime", scenario=sc)
         inp, rows = m.scenario_inputs(sc, 0, 600)
         rec, ok, _ = m.run(inp, rows)
         assert ok
@@ -211,14 +210,7 @@ def test_energy_conserved_without_damping_and_creep(params, variant, div, tol):
     p = params.replace(**zero)
     cp = build_couplings(p, variant)
     assert np.all(cp.bu_c == 0.0)
-    m = RigModel(
-        params=p,
-        variant=variant,
-        contact_enabled=False,
-        drive_enabled=False,
-        step_size=0.25e-3 / div,
-        steps_per_frame=4 * div,
-    )
+    m = _refined(div, params=p, variant=variant, contact_enabled=False, drive_enabled=False)
     x = m.state
     rng = np.random.default_rng(1)
     x[V0 : V0 + N_Q] += rng.normal(0.0, 0.02, N_Q)  # excite every suspension mode
@@ -330,13 +322,7 @@ def test_realtime_hunting_onset_converged_at_nominal_step(params):
     sc = runs.validation_scenario("validation_67_undisturbed")
     onset = {}
     for div in (1, 4):
-        m = RigModel(
-            params=params,
-            variant="realtime",
-            scenario=sc,
-            step_size=0.25e-3 / div,
-            steps_per_frame=4 * div,
-        )
+        m = _refined(div, params=params, variant="realtime", scenario=sc)
         tr = runs.run(sc, variant="realtime", model=m, initial_lateral=runs.IMPERFECTION)
         assert tr.healthy
         onset[div] = runs.onset_time(tr)
