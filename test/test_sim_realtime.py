@@ -125,7 +125,9 @@ def test_realtime_streams_physics_bad_commands_and_watchdog(processes: Any, ros:
             residuals.append(inertia * domega - (-torque + drive))
     assert len(residuals) >= 2 * 30
     assert np.max(np.abs(residuals)) < 0.03 * TORQUE, residuals
-    last = states[-1]
+    # The newest frame whose joint state is here too: the sim publishes a frame's RigState
+    # before its joint state, so the newest state's joint state may still be on its way.
+    last = next(st for st in reversed(states) if stamp_ns(st) in joints)
     # Under 4 N m the front wheels creep in the (near-linear) small-creep range: slip ~1e-3.
     assert last.wheelset_slip[0] > 2e-4, "braked wheelset must creep"
     assert last.wheelset_slip[0] > last.wheelset_slip[1], "the braked wheelset creeps more"
@@ -134,6 +136,9 @@ def test_realtime_streams_physics_bad_commands_and_watchdog(processes: Any, ros:
     v = 0.5 * (last.roller_surface_speed[0] + last.roller_surface_speed[1])
     r0 = _nominal_wheel_radius()
     assert last.wheelset_slip[0] == pytest.approx(1.0 - js.velocity[0] * r0 / v, abs=2e-3)
+
+    # The steps below follow the live joint states and the status only.
+    probe.stop_recording("state", "timing", "contacts")
 
     # --- 3. bad commands are rejected and counted, the valid stream goes on -----------------
     for torque, ctype in (

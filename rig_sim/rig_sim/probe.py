@@ -59,15 +59,31 @@ class PlantProbe:
             history=contract.STREAM_QOS.history,
             depth=depth,
         )
-        node.create_subscription(JointState, contract.JOINT_STATES, self.joints.add, qos)
-        node.create_subscription(RigState, contract.RIG_STATE, self.state.add, qos)
-        node.create_subscription(StepTiming, contract.STEP_TIMING, self.timing.add, qos)
-        node.create_subscription(ContactStates, contract.CONTACTS, self.contacts.add, qos)
+        self._node = node
+        self._subscriptions = {
+            "joints": node.create_subscription(
+                JointState, contract.JOINT_STATES, self.joints.add, qos
+            ),
+            "state": node.create_subscription(RigState, contract.RIG_STATE, self.state.add, qos),
+            "timing": node.create_subscription(
+                StepTiming, contract.STEP_TIMING, self.timing.add, qos
+            ),
+            "contacts": node.create_subscription(
+                ContactStates, contract.CONTACTS, self.contacts.add, qos
+            ),
+        }
         if clock:
             node.create_subscription(Clock, contract.CLOCK, self.clock.add, contract.CLOCK_QOS)
         node.create_subscription(
             DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, contract.COMMAND_QOS
         )
+
+    def stop_recording(self, *streams: str) -> None:
+        """Unsubscribe from ``streams`` ("joints", "state", "timing", "contacts"); what they
+        received stays. A Python probe takes about 150 us per sample: with fewer 1 kHz
+        streams it keeps up with the live ones on a loaded machine."""
+        for name in streams:
+            self._node.destroy_subscription(self._subscriptions.pop(name))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
