@@ -89,8 +89,12 @@ def main() -> int:
     import rclpy
     from rclpy.context import Context
     from rig_tools.timing_monitor import TimingMonitor
+    from sensor_msgs.msg import JointState
 
+    from rig_msgs.msg import BrakeCommand, RigState, StepTiming
     from rig_tools import timing_monitor
+
+    stream_types = (StepTiming, RigState, JointState, BrakeCommand)  # _samples' stream order
 
     t0 = time.time_ns()
     streams = _samples(args.frames, args.gap_every, t0)
@@ -113,8 +117,8 @@ def main() -> int:
             node = TimingMonitor(context=context, clock=now)
             feeds = [_Feed() for _ in streams]
             readers = getattr(node, "_readers", None) or [r for r, _ in node._inputs]
-            for reader, feed in zip(readers, feeds, strict=True):
-                reader.take = feed.take
+            for reader in readers:  # each stream's feed to the reader of its type
+                reader.take = feeds[stream_types.index(reader.msg_type)].take
             cpu = 0.0
             frame = 0
             index = [0, 0, 0, 0]
