@@ -21,12 +21,18 @@ Figures (one JSON object on the last line of stdout):
                           applied from frame k + 2, so sim and controller overlap);
     machine_during_window steal_pct (time the hypervisor gave another guest), idle_pct and
                           niced_pct (other niced work) of the whole machine over the window,
-                          from /proc/stat: on a shared VM, read the timing figures with them.
+                          from /proc/stat: on a shared VM, read the timing figures with them;
+    empty_loop            the floor under late_frame_pct, measured just before the window
+                          (bench_wakeup.py, --floor-duration s): frames of a loop paced like
+                          the sim's but doing no work that would already count as late, with
+                          the sim's spin margin and without (empty_late_frame_pct_sleep).
 
 Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--warmup 3]
                                 [--realtime-priority 0..99]  (SCHED_FIFO for the sim loop and
                                 the control thread; 0 = normal scheduling)
                                 [--observers one-process|separate]
+                                [--spin-margin s]  (rig_sim spin_margin: busy-wait before
+                                each frame) [--floor-duration 10]
 Runs in its own ROS domain with localhost-only discovery.
 """
 
@@ -194,6 +200,7 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
                 "scenario": args.scenario,
                 "statistics_warmup": float(args.warmup),
                 "realtime_priority": args.realtime_priority,
+                "spin_margin": float(args.spin_margin),
             },
         )
         ok = probe.spin_until(
@@ -283,11 +290,47 @@ def lockstep_phase(
     return {"controller": controller, "sim": sim, "sim_exit_code": sim_code}
 
 
+def floor_phase(args: argparse.Namespace) -> dict[str, Any]:
+    """The empty paced loop of bench_wakeup.py, in its own process (its own FIFO thread)."""
+    import subprocess
+
+    if args.floor_duration <= 0:
+        return {}
+    cmd = [
+        sys.executable,
+        str(Path(__file__).with_name("bench_wakeup.py")),
+        "--duration",
+        str(args.floor_duration),
+        "--realtime-priority",
+        str(args.realtime_priority),
+        "--spin-margin-us",
+        *([f"{args.spin_margin * 1e6:g}"] if args.spin_margin > 0 else []),
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=60 + 3 * args.floor_duration)
+    if done.returncode != 0:
+        raise RuntimeError(f"bench_wakeup failed ({done.returncode}):\n{done.stderr[-3000:]}")
+    figures: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    return figures
+
+
 def _f(values: dict[str, str], key: str) -> float:
     try:
         return float(values[key])
     except (KeyError, ValueError):
         return float("nan")
+
+
+def _floor_figures(floor: dict[str, Any], spin_margin: float) -> dict[str, Any]:
+    if not floor:
+        return {}
+    paced = floor[f"spin_{spin_margin * 1e6:g}us"] if spin_margin > 0 else floor["sleep"]
+    return {
+        "empty_late_frame_pct": paced["empty_late_frame_pct"],
+        "empty_late_frame_pct_sleep": floor["sleep"]["empty_late_frame_pct"],
+        "wake_p99_us": paced["wake_p99_us"],
+        "seconds": floor["seconds_per_variant"],
+        "machine": floor["machine_during_run"],
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -304,6 +347,18 @@ def main(argv: list[str] | None = None) -> int:
         "--observers", choices=("one-process", "separate"), default="one-process",
         help="monitor and recorder in one process, as the suite runs them, or one each",
     )
+    parser.add_argument(
+        "--spin-margin",
+        type=float,
+        default=0.0,
+        help="rig_sim spin_margin [s]: busy-wait this long before each frame (0: sleep)",
+    )
+    parser.add_argument(
+        "--floor-duration",
+        type=float,
+        default=10.0,
+        help="seconds of the empty-loop floor measurement before the window (0: none)",
+    )
     args = parser.parse_args(argv)
 
     from rig_testing.domain import lease_domain_id
@@ -317,6 +372,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with tempfile.TemporaryDirectory(prefix="bench_sil_") as tmp:
             run_dir = Path(tmp)
+            floor = floor_phase(args)
+            print(f"empty-loop floor: {json.dumps(floor)}", flush=True)
             rt = realtime_phase(args, env, run_dir)
             print(f"realtime phase: {json.dumps(rt, default=str)}", flush=True)
             ls = lockstep_phase(args, env, run_dir, lag=0)
@@ -331,6 +388,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenario": args.scenario,
         "mode": "realtime",
         "realtime_priority": args.realtime_priority,
+        "spin_margin_ms": args.spin_margin * 1e3,
         "scheduling": {"rig_sim": sim.get("scheduling", "n/a")},
         "frame_rate_hz": 1000,
         "window_s": rt["window_s"],
@@ -357,6 +415,7 @@ def main(argv: list[str] | None = None) -> int:
         "lockstep_timeouts_lag1": int(_f(ls1["sim"], "lockstep_timeouts")),
         "exit_codes": rt["exit_codes"],
         "machine_during_window": rt["machine"],
+        "empty_loop": _floor_figures(floor, args.spin_margin),
     }
     print(json.dumps(result))
     return 0

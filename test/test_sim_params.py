@@ -19,6 +19,8 @@ pytestmark = pytest.mark.system
         ("scenario:=no_such_scenario", ["scenario='no_such_scenario'", "braking"]),
         ("max_brake_torque:=0.0", ["max_brake_torque=0.0", "(0, 10000]"]),
         ("realtime_priority:=100", ["realtime_priority=100", "[0, 99]"]),
+        ("spin_margin:=0.002", ["spin_margin=0.002", "[0, 0.001]"]),
+        ("spin_margin:=0.001", ["spin_margin=0.001", "below frame_period=0.001"]),
     ],
 )
 def test_bad_parameter_stops_the_node_before_it_publishes(

@@ -23,4 +23,5 @@ rig_sim:
     diagnostics_rate: 1.0        # [Hz]
     max_backlog_frames: 100      # realtime: catch-up bound before re-anchoring the schedule
     realtime_priority: 0         # SCHED_FIFO priority of the loop thread (0: normal)
+    spin_margin: 0.0             # [s] realtime: busy-wait this long before each frame (0: sleep)
     statistics_warmup: 0.0       # [s] simulated; late frames and loop latency counted after it

@@ -61,6 +61,7 @@ class SimConfig:
     diagnostics_rate: float
     max_backlog_frames: int
     realtime_priority: int
+    spin_margin: float
     statistics_warmup: float
 
 
@@ -175,6 +176,15 @@ _SPECS: tuple[_Spec, ...] = (
         99,
     ),
     _Spec(
+        "spin_margin",
+        0.0,
+        "realtime: wake this long [s] before each frame and busy-wait the rest (absorbs late "
+        "timer wake-ups on a virtual machine at the cost of that much CPU per frame; 0: sleep "
+        "to the frame start); must be below frame_period",
+        0.0,
+        0.001,
+    ),
+    _Spec(
         "statistics_warmup",
         0.0,
         "simulated time [s] before late frames and loop latency are counted (start-up)",
@@ -253,6 +263,11 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
             f"parameter scenario={values['scenario']!r} invalid: allowed one of "
             + ", ".join(repr(s) for s in scenarios)
         )
+    if not values["spin_margin"] < values["frame_period"]:
+        raise ConfigError(
+            f"parameter spin_margin={values['spin_margin']!r} out of range: must be below "
+            f"frame_period={values['frame_period']!r}"
+        )
     return SimConfig(
         variant=cast(Literal["realtime", "full"], values["variant"]),
         scenario=str(values["scenario"]),
@@ -275,6 +290,7 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
         diagnostics_rate=float(values["diagnostics_rate"]),
         max_backlog_frames=int(values["max_backlog_frames"]),
         realtime_priority=int(values["realtime_priority"]),
+        spin_margin=float(values["spin_margin"]),
         statistics_warmup=float(values["statistics_warmup"]),
     )
 

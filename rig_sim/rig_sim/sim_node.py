@@ -140,7 +140,11 @@ class RigSimNode(Node):
         self._default_sets = _default_friction_sets(self.model)
 
         self.arbiter = BrakeArbiter(timeout=cfg.command_timeout, safe_state=cfg.safe_state)
-        self.pacer = DeadlinePacer(period_ns=self.period_ns, max_backlog=cfg.max_backlog_frames)
+        self.pacer = DeadlinePacer(
+            period_ns=self.period_ns,
+            max_backlog=cfg.max_backlog_frames,
+            spin_ns=round(cfg.spin_margin * _NS),
+        )
         self.mailbox = CommandMailbox(capacity=256)
         self._friction_requests: deque[tuple[int, int, str]] = deque()
         self._force_requests: deque[tuple[int, np.ndarray, float]] = deque()

@@ -80,9 +80,16 @@ class DeadlinePacer:
     periods behind (a stall), the schedule is re-anchored at the current time and the event is
     counted in :attr:`resyncs`, so a stall never turns into a long burst.
 
+    With ``spin_ns`` > 0 the loop sleeps only until ``spin_ns`` before the start and busy-waits
+    the rest. On a virtual machine a timer wake-up from an idle vCPU is late by tens of us even
+    on a quiet host (the hypervisor must schedule the vCPU again), and the first frame after an
+    idle period runs on cold caches; waking early absorbs both at the cost of ``spin_ns`` of CPU
+    per period (bench/bench_wakeup.py measures the trade on a machine).
+
     Args:
         period_ns: frame period [ns], > 0.
         max_backlog: periods of backlog tolerated before re-anchoring, >= 1.
+        spin_ns: busy-wait margin before each start [ns], in ``[0, period_ns)``.
         clock: monotonic clock in integer ns (``time.monotonic_ns`` by default).
         sleep: sleep function in seconds (``time.sleep`` by default).
     """
@@ -92,6 +99,7 @@ class DeadlinePacer:
         *,
         period_ns: int,
         max_backlog: int = 100,
+        spin_ns: int = 0,
         clock: Callable[[], int] = time.monotonic_ns,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
@@ -99,8 +107,13 @@ class DeadlinePacer:
             raise PacingError(f"period_ns={period_ns} out of range: must be > 0")
         if max_backlog < 1:
             raise PacingError(f"max_backlog={max_backlog} out of range: must be >= 1")
+        if not 0 <= spin_ns < period_ns:
+            raise PacingError(
+                f"spin_ns={spin_ns} out of range: must be in [0, period_ns={period_ns})"
+            )
         self.period_ns = int(period_ns)
         self.max_backlog = int(max_backlog)
+        self.spin_ns = int(spin_ns)
         self._clock = clock
         self._sleep = sleep
         self._next_start: int | None = None
@@ -116,10 +129,15 @@ class DeadlinePacer:
             self.start()
         start = self._next_start
         assert start is not None
-        now = self._clock()
+        clock = self._clock
+        now = clock()
         if now < start:
-            self._sleep((start - now) * 1e-9)
-            now = self._clock()
+            wake = start - self.spin_ns
+            if now < wake:
+                self._sleep((wake - now) * 1e-9)
+                now = clock()
+            while now < start:  # the busy-wait margin (none when spin_ns is 0 or overslept)
+                now = clock()
         elif now - start > self.max_backlog * self.period_ns:
             self.resyncs += 1
             start = now

@@ -30,11 +30,15 @@ PERIOD = 1_000_000
 class FakeClock:
     """Monotonic ns clock; sleep advances it exactly, plus an optional per-call work time."""
 
-    def __init__(self, start: int = 5_000_000_000) -> None:
+    def __init__(self, start: int = 5_000_000_000, tick_ns: int = 0) -> None:
         self.now = start
+        self.tick_ns = tick_ns  # time each read takes (a busy-wait advances the clock)
         self.sleeps: list[float] = []
+        self.reads = 0
 
     def __call__(self) -> int:
+        self.reads += 1
+        self.now += self.tick_ns
         return self.now
 
     def sleep(self, seconds: float) -> None:
@@ -86,11 +90,53 @@ def test_pacer_reanchors_after_a_long_stall() -> None:
     assert pacer.next_slot().start_ns == slot.start_ns + PERIOD
 
 
+def test_pacer_sleeps_to_the_spin_margin_and_busy_waits_the_rest() -> None:
+    clock = FakeClock(tick_ns=1_000)
+    spin = 150_000
+    pacer = DeadlinePacer(period_ns=PERIOD, spin_ns=spin, clock=clock, sleep=clock.sleep)
+    pacer.start()
+    t0 = clock.now
+    pacer.next_slot()  # the first frame starts now: neither sleep nor spin
+    assert clock.sleeps == []
+    clock.now += 200_000  # the frame's work
+    before = clock.now
+    reads = clock.reads
+    slot = pacer.next_slot()
+    # One sleep, to spin_ns before the start (less the tick of the read before it) ...
+    assert clock.sleeps == [pytest.approx((t0 + PERIOD - spin - before - 1_000) * 1e-9)]
+    # ... then reads of the clock until the start: about spin / tick of them, not one more.
+    assert slot.woke_ns >= slot.start_ns == t0 + PERIOD
+    assert slot.woke_ns - slot.start_ns < 1_000
+    assert spin // 1_000 - 2 <= clock.reads - reads <= spin // 1_000 + 3
+
+
+def test_pacer_does_not_spin_when_it_wakes_late() -> None:
+    clock = FakeClock(tick_ns=1_000)
+    pacer = DeadlinePacer(period_ns=PERIOD, spin_ns=150_000, clock=clock, sleep=clock.sleep)
+    pacer.start()
+    t0 = clock.now
+    pacer.next_slot()
+    clock.now += PERIOD - 50_000  # the work ran into the margin: no sleep, spin only 50 us
+    reads = clock.reads
+    slot = pacer.next_slot()
+    assert clock.sleeps == []
+    assert slot.start_ns == t0 + PERIOD and slot.woke_ns >= slot.start_ns
+    assert clock.reads - reads <= 52
+    clock.now += 2 * PERIOD  # overrun: the next frame is already due, no waiting at all
+    reads = clock.reads
+    pacer.next_slot()
+    assert clock.reads - reads == 1
+
+
 def test_pacer_rejects_bad_arguments() -> None:
     with pytest.raises(PacingError, match="period_ns=0"):
         DeadlinePacer(period_ns=0)
     with pytest.raises(PacingError, match="max_backlog=0"):
         DeadlinePacer(period_ns=PERIOD, max_backlog=0)
+    with pytest.raises(PacingError, match=r"spin_ns=1000000 out of range: must be in \[0, "):
+        DeadlinePacer(period_ns=PERIOD, spin_ns=PERIOD)
+    with pytest.raises(PacingError, match="spin_ns=-1"):
+        DeadlinePacer(period_ns=PERIOD, spin_ns=-1)
 
 
 def test_real_clock_pacer_keeps_the_mean_period() -> None:
