@@ -50,6 +50,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
 
+#: rig_tools.suite.LOCKSTEP_SPIN_S (not imported here: the module needs the ROS workspace)
+LOCKSTEP_SPIN_S = 0.0005
+
 COMMAND_SOURCE = ROOT / "test" / "nodes" / "sim_command_source.py"
 SIM_STATUS = "rig_sim: plant"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -155,10 +158,14 @@ class DiagnosticsProbe:
         rclpy.try_shutdown(context=self.context)
 
 
-def start_controller(procs: Any, *, mode: str, priority: int) -> tuple[Any, str]:
+def start_controller(
+    procs: Any, *, mode: str, priority: int, wait_spin: float = 0.0
+) -> tuple[Any, str]:
     if installed("rig_brake", "brake_controller"):
         proc = procs.start_node(
-            "rig_brake", "brake_controller", parameters={"realtime_priority": priority}
+            "rig_brake",
+            "brake_controller",
+            parameters={"realtime_priority": priority, "wait_spin": wait_spin},
         )
         return proc, "rig_brake brake_controller"
     proc = procs.start(
@@ -263,7 +270,9 @@ def lockstep_phase(
     procs = ProcessSet(run_dir / f"lockstep_lag{lag}", env)
     try:
         # no real-time priority in lockstep: the loops wait for each other's messages
-        _, controller = start_controller(procs, mode="lockstep", priority=0)
+        _, controller = start_controller(
+            procs, mode="lockstep", priority=0, wait_spin=args.lockstep_spin
+        )
         sim_proc = procs.start_node(
             "rig_sim",
             "rig_sim_node",
@@ -273,12 +282,15 @@ def lockstep_phase(
                 "duration": float(args.lockstep_duration),
                 "exit_when_done": True,
                 "lockstep_lag": lag,
+                "lockstep_spin": args.lockstep_spin,
             },
         )
+        machine0 = machine_ticks()
         ok = probe.spin_until(
             lambda: probe.sim().get("finished") == "True",
             timeout=60.0 + 20.0 * args.lockstep_duration,
         )
+        machine = machine_shares(machine0, machine_ticks())
         sim = dict(probe.sim())
         sim_code = sim_proc.wait(10.0)
         procs.stop_all()
@@ -287,7 +299,7 @@ def lockstep_phase(
         probe.close()
     if not ok:
         raise RuntimeError("lockstep run did not finish; log:\n" + sim_proc.output()[-3000:])
-    return {"controller": controller, "sim": sim, "sim_exit_code": sim_code}
+    return {"controller": controller, "sim": sim, "sim_exit_code": sim_code, "machine": machine}
 
 
 def floor_phase(args: argparse.Namespace) -> dict[str, Any]:
@@ -354,6 +366,11 @@ def main(argv: list[str] | None = None) -> int:
         help="rig_sim spin_margin [s]: busy-wait this long before each frame (0: sleep)",
     )
     parser.add_argument(
+        "--lockstep-spin", type=float, default=LOCKSTEP_SPIN_S,
+        help="lockstep runs: rig_sim lockstep_spin and the controller's wait_spin [s] "
+        f"(default {LOCKSTEP_SPIN_S:g}, as rig up runs lockstep)",
+    )
+    parser.add_argument(
         "--floor-duration",
         type=float,
         default=10.0,
@@ -408,11 +425,13 @@ def main(argv: list[str] | None = None) -> int:
         "suite_cpu_pct": round(sum(rt["cpu"].values()), 1),
         "cpu_threads_pct": rt["cpu_threads"],
         "lockstep_sim_s": args.lockstep_duration,
+        "lockstep_spin_ms": args.lockstep_spin * 1e3,
         "lockstep_wall_s": round(_f(ls["sim"], "loop_wall_s"), 3),
         "lockstep_rtf": round(_f(ls["sim"], "real_time_factor"), 3),
         "lockstep_timeouts": int(_f(ls["sim"], "lockstep_timeouts")),
         "lockstep_rtf_lag1": round(_f(ls1["sim"], "real_time_factor"), 3),
         "lockstep_timeouts_lag1": int(_f(ls1["sim"], "lockstep_timeouts")),
+        "machine_during_lockstep": {"lag0": ls["machine"], "lag1": ls1["machine"]},
         "exit_codes": rt["exit_codes"],
         "machine_during_window": rt["machine"],
         "empty_loop": _floor_figures(floor, args.spin_margin),

@@ -67,9 +67,12 @@ def test_fast_mode_publishes_clock_faster_than_real_time_then_a_fault_stops_it(
 
 
 def _lockstep_run(
-    processes: Any, ros: Any, name: str, lag: int
+    processes: Any, ros: Any, name: str, lag: int, spin: float = 0.0
 ) -> tuple[list[Any], dict[str, str]]:
-    """A 0.4 s lockstep run; an in-process controller answers each state with a slip law."""
+    """A 0.4 s lockstep run; an in-process controller answers each state with a slip law.
+
+    spin: the sim's lockstep_spin (poll for the answer before blocking) [s].
+    """
     node = ros.node(f"lockstep_{name}")
     probe = PlantProbe(node)
     pub = node.create_publisher(BrakeCommand, contract.BRAKE_COMMAND, contract.COMMAND_QOS)
@@ -98,6 +101,7 @@ def _lockstep_run(
             "-p", "exit_when_done:=true",
             "-p", "lockstep_timeout:=5.0",
             "-p", f"lockstep_lag:={lag}",
+            "-p", f"lockstep_spin:={spin!r}",
         ],
     )
     assert ros.spin_until(lambda: probe.last_values().get("finished") == "True", 90.0), (
@@ -111,8 +115,15 @@ def _lockstep_run(
 
 @pytest.mark.parametrize("lag", [0, 1])
 def test_lockstep_runs_are_identical(processes: Any, ros: Any, lag: int) -> None:
-    """Two runs, same controller: bit-identical joint states (lag 1: pipelined answers)."""
-    runs = [_lockstep_run(processes, ros, f"{name}{lag}", lag) for name in ("a", "b")]
+    """Two runs, same controller: bit-identical joint states (lag 1: pipelined answers).
+
+    The second run polls for each answer before blocking (lockstep_spin), the first blocks at
+    once: a different timing of every wait, the same result.
+    """
+    runs = [
+        _lockstep_run(processes, ros, f"{name}{lag}", lag, spin)
+        for name, spin in (("a", 0.0), ("b", 0.0005))
+    ]
     for joints, values in runs:
         assert values["lockstep_timeouts"] == "0"
         assert [stamp_ns(m) for m in joints] == [k * PERIOD_NS for k in range(1, 401)]

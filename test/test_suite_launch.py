@@ -80,6 +80,12 @@ def test_nodes_declare_every_parameter_the_suite_sets(
             ),
             name=process.key,
         )
+    every_mode = [
+        suite.node_overrides(
+            scenario="braking", mode=mode, variant="realtime", duration=1.0, run_dir=tmp_path
+        )
+        for mode in ("realtime", "fast", "lockstep")
+    ]
     probe = ros.node("suite_probe")
     for node in suite.SUITE_NODES:
         client = probe.create_client(ListParameters, f"/{node.node_name}/list_parameters")
@@ -87,7 +93,9 @@ def test_nodes_declare_every_parameter_the_suite_sets(
         future = client.call_async(ListParameters.Request())
         assert ros.spin_until(future.done, timeout=10.0), node.node_name
         declared = set(future.result().result.names)
-        wanted = set(overrides.get(node.key, {})) | set(params[node.node_name]["ros__parameters"])
+        wanted = set(params[node.node_name]["ros__parameters"]).union(
+            *(set(o.get(node.key, {})) for o in every_mode)
+        )
         assert wanted <= declared, f"{node.node_name} does not declare {sorted(wanted - declared)}"
 
 
@@ -101,3 +109,16 @@ def test_rig_up_asks_for_real_time_scheduling_only_where_the_loops_keep_the_cloc
             scenario="braking", mode=mode, variant="realtime", duration=1.0, run_dir="/tmp/x"
         )
         assert overrides.get(controller.key, {}).get("realtime_priority") == expected, mode
+
+
+def test_rig_up_polls_before_blocking_only_in_lockstep() -> None:
+    """In lockstep sim and controller take turns and poll briefly for each other's message;
+    in the other modes the controller must block at once (a poll would burn CPU every frame)."""
+    for mode in ("realtime", "fast", "lockstep"):
+        overrides = suite.node_overrides(
+            scenario="braking", mode=mode, variant="realtime", duration=1.0, run_dir="/tmp/x"
+        )
+        spin = suite.LOCKSTEP_SPIN_S if mode == "lockstep" else None
+        assert overrides[suite.SIMULATOR.key].get("lockstep_spin") == spin, mode
+        assert overrides.get(suite.CONTROLLER.key, {}).get("wait_spin") == spin, mode
+    assert 0.0 < suite.LOCKSTEP_SPIN_S <= 0.002

@@ -29,3 +29,4 @@ brake_controller:
     state_pairing_timeout: 0.005  # [s]
     diagnostics_period: 1.0       # [s]
     realtime_priority: 0          # SCHED_FIFO priority of the control thread (0: normal)
+    wait_spin: 0.0                # [s] poll for the next joint state this long before blocking

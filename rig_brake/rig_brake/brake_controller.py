@@ -236,6 +236,11 @@ class BrakeControllerNode(Node):
             "SCHED_FIFO priority of the control thread (0: normal scheduling; needs "
             "CAP_SYS_NICE or an rtprio limit, else a warning)", low=0, high=99,
         )
+        self._wait_spin = f(self, "wait_spin", 0.0,
+                            "poll for the next joint state this long [s] before blocking "
+                            "(saves a thread wake-up per sample for up to that much CPU per "
+                            "sample: for lockstep runs; 0: block at once)",
+                            low=0.0, high=0.1)
         self._scheduling = "normal"
         self._diag_period = f(self, "diagnostics_period", 1.0,
                               "period of the diagnostics status [s]", low=0.01, high=60.0)
@@ -336,7 +341,7 @@ class BrakeControllerNode(Node):
                 self._scheduling += f" (+{n} I/O threads at {self._realtime_priority - 1})"
             self.get_logger().info(f"control thread scheduling: {self._scheduling}")
         while not stop.is_set():
-            if not self._joint_wait.wait(0.1):
+            if not self._joint_wait.wait(0.1, spin_s=self._wait_spin):
                 continue
             for data, _received in self._joint_reader.take():
                 with self.lock:

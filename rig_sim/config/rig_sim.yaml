@@ -17,6 +17,7 @@ rig_sim:
     start_subscribers: 0         # wait for this many /rig/state subscribers before frame 1
     lockstep_divider: 1          # frames per control period in lockstep
     lockstep_lag: 0              # wait for the answer to frame k - lag (1: pipelined)
+    lockstep_spin: 0.0           # [s] poll for the answer this long before blocking
     publish_clock: true          # /clock in fast and lockstep modes
     duration: 0.0                # [s] simulated; 0 = run until shut down
     exit_when_done: false        # exit with code 0 when the duration is reached

@@ -55,6 +55,7 @@ class SimConfig:
     start_subscribers: int
     lockstep_divider: int
     lockstep_lag: int
+    lockstep_spin: float
     publish_clock: bool
     duration: float
     exit_when_done: bool
@@ -149,6 +150,14 @@ _SPECS: tuple[_Spec, ...] = (
         "1: pipelined, the answer to k is applied from frame k+2)",
         0,
         10,
+    ),
+    _Spec(
+        "lockstep_spin",
+        0.0,
+        "lockstep: poll for the controller's answer this long [s] before blocking (saves a "
+        "thread wake-up per frame, for up to that much CPU per frame; 0: block at once)",
+        0.0,
+        0.1,
     ),
     _Spec("publish_clock", True, "publish /clock in fast and lockstep modes"),
     _Spec(
@@ -284,6 +293,7 @@ def declare_config(node: Node, *, scenarios: tuple[str, ...] | None = None) -> S
         start_subscribers=int(values["start_subscribers"]),
         lockstep_divider=int(values["lockstep_divider"]),
         lockstep_lag=int(values["lockstep_lag"]),
+        lockstep_spin=float(values["lockstep_spin"]),
         publish_clock=bool(values["publish_clock"]),
         duration=float(values["duration"]),
         exit_when_done=bool(values["exit_when_done"]),

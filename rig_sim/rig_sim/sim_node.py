@@ -209,6 +209,7 @@ class RigSimNode(Node):
         )
         self.command_reader = self._io.reader(BrakeCommand, contract.BRAKE_COMMAND, command_qos)
         self._command_wait = self._io.wait_on([self.command_reader])
+        self._lockstep_spin = cfg.lockstep_spin
         self._command_fields = LayoutReader(
             BrakeCommand, ["state_sequence", "enable", "command_type", "torque"]
         )
@@ -279,7 +280,7 @@ class RigSimNode(Node):
             remaining = deadline - time.monotonic()
             if remaining <= 0.0 or self._stop.is_set():
                 return False
-            self._command_wait.wait(remaining)
+            self._command_wait.wait(remaining, spin_s=self._lockstep_spin)
 
     def _on_command(self, data: bytes, now: int) -> None:
         """One serialized BrakeCommand received at ``now`` [ns, monotonic]."""

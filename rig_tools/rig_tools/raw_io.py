@@ -101,14 +101,33 @@ class ReaderWait:
             len(self.readers), 1, 0, 0, 0, 0, io_node.context.handle
         )
 
-    def wait(self, timeout_s: float) -> bool:
-        """True if a reader has data (or ``wake`` was called), False on timeout."""
+    def wait(self, timeout_s: float, spin_s: float = 0.0) -> bool:
+        """True if a reader has data (or ``wake`` was called), False on timeout.
+
+        With ``spin_s`` > 0 it first polls (zero-timeout waits, about 12 us each) for up to
+        that long before it blocks: a sample that comes within the spin is seen without the
+        thread being put to sleep and woken again (a context switch, and on a virtual machine
+        an idle vCPU's wake-up, tens of us each), for up to ``spin_s`` of CPU per call.
+        """
         ws = self._wait_set
+        if spin_s > 0.0:
+            spin_end = time.monotonic_ns() + int(min(spin_s, timeout_s) * 1e9)
+            while True:
+                if self._wait_once(ws, 0):
+                    return True
+                if time.monotonic_ns() >= spin_end:
+                    break
+            timeout_s -= spin_s
+            if timeout_s <= 0.0:
+                return False
+        return self._wait_once(ws, max(0, int(timeout_s * 1e9)))
+
+    def _wait_once(self, ws: Any, timeout_ns: int) -> bool:
         ws.clear_entities()
         for reader in self.readers:
             ws.add_subscription(reader.subscription.handle)
         ws.add_guard_condition(self._guard.handle)
-        ws.wait(max(0, int(timeout_s * 1e9)))
+        ws.wait(timeout_ns)
         return bool(ws.get_ready_entities("subscription")) or bool(
             ws.get_ready_entities("guard_condition")
         )

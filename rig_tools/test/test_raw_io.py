@@ -79,6 +79,38 @@ def test_reader_takes_batches_in_order_with_receive_stamps_and_follows_remaps(
         owner.destroy_node()
 
 
+def test_wait_with_a_spin_sees_samples_during_and_after_the_spin_and_times_out(
+    context: Context,
+) -> None:
+    owner = Node("spin_owner", context=context)
+    io = RawIo(owner)
+    talker = Node("spin_talker", context=context, use_global_arguments=False)
+    try:
+        reader = io.reader(RigState, "/spin", contract.STREAM_QOS)
+        pub = talker.create_publisher(RigState, "/spin", contract.STREAM_QOS)
+        assert _until(lambda: pub.get_subscription_count() == 1, 10.0)
+        wait = io.wait_on([reader])
+        # nothing comes: the whole timeout passes, spun or blocked, and no longer
+        t0 = time.monotonic()
+        assert not wait.wait(0.05, spin_s=0.02)
+        assert 0.05 <= time.monotonic() - t0 < 2.0
+        t0 = time.monotonic()
+        assert not wait.wait(0.03, spin_s=0.5)  # a spin longer than the timeout is cut to it
+        assert 0.03 <= time.monotonic() - t0 < 2.0
+        # a sample published while the waiter spins, and one while it blocks after the spin
+        for delay, spin in ((0.01, 2.0), (0.3, 0.05)):
+            timer = threading.Timer(delay, lambda: pub.publish(RigState(sequence=7)))
+            timer.start()
+            assert wait.wait(5.0, spin_s=spin), (delay, spin)
+            timer.join()
+            assert _until(lambda: [deserialize_message(d, RigState).sequence
+                                   for d, _ in reader.take()] == [7], 5.0)
+    finally:
+        io.destroy()
+        talker.destroy_node()
+        owner.destroy_node()
+
+
 def test_request_fifo_range_and_effect() -> None:
     assert request_fifo(0) == "normal"
     with pytest.raises(ValueError, match=r"= 100 is out of range: 0 \(off\) \.\. 99"):
