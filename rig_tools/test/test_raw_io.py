@@ -40,13 +40,24 @@ def _until(predicate: Any, timeout: float) -> bool:
     return False
 
 
+@contextlib.contextmanager
+def _owner_and_talker(context: Context, prefix: str) -> Iterator[tuple[RawIo, Node]]:
+    """The polled readers of a node ``<prefix>_owner`` and a publishing node beside it."""
+    owner = Node(f"{prefix}_owner", context=context)
+    io = RawIo(owner)
+    talker = Node(f"{prefix}_talker", context=context, use_global_arguments=False)
+    try:
+        yield io, talker
+    finally:
+        io.destroy()
+        talker.destroy_node()
+        owner.destroy_node()
+
+
 def test_reader_takes_batches_in_order_with_receive_stamps_and_follows_remaps(
     context: Context,
 ) -> None:
-    owner = Node("raw_owner", context=context)
-    io = RawIo(owner)
-    talker = Node("raw_talker", context=context, use_global_arguments=False)
-    try:
+    with _owner_and_talker(context, "raw") as (io, talker):
         reader = io.reader(RigState, "/in", contract.STREAM_QOS)
         assert reader.topic == "/remapped"  # the owner's remapping applies to its reader
         assert io.node.get_name() == "raw_owner_io"
@@ -73,19 +84,12 @@ def test_reader_takes_batches_in_order_with_receive_stamps_and_follows_remaps(
         wait.wake()
         assert released.wait(2.0), "wake() did not release the waiting thread"
         waiter.join()
-    finally:
-        io.destroy()
-        talker.destroy_node()
-        owner.destroy_node()
 
 
 def test_wait_with_a_spin_sees_samples_during_and_after_the_spin_and_times_out(
     context: Context,
 ) -> None:
-    owner = Node("spin_owner", context=context)
-    io = RawIo(owner)
-    talker = Node("spin_talker", context=context, use_global_arguments=False)
-    try:
+    with _owner_and_talker(context, "spin") as (io, talker):
         reader = io.reader(RigState, "/spin", contract.STREAM_QOS)
         pub = talker.create_publisher(RigState, "/spin", contract.STREAM_QOS)
         assert _until(lambda: pub.get_subscription_count() == 1, 10.0)
@@ -105,10 +109,6 @@ def test_wait_with_a_spin_sees_samples_during_and_after_the_spin_and_times_out(
             timer.join()
             assert _until(lambda: [deserialize_message(d, RigState).sequence
                                    for d, _ in reader.take()] == [7], 5.0)
-    finally:
-        io.destroy()
-        talker.destroy_node()
-        owner.destroy_node()
 
 
 def test_request_fifo_range_and_effect() -> None:
