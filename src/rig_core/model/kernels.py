@@ -470,6 +470,8 @@ def rhs(  # type: ignore[no-untyped-def]
         tacc[PH_MASS] += mono_ns() - t0
 
 
+#: Finite-difference step of the z and y columns of fast_jacobian [m] (roll: this / b0).
+_POS_STEP = 1.0e-8
 #: Length of the per-side contribution buffers of fast_jacobian (2 sides x 7 rows, padded).
 N_JBUF = 16
 #: ws entry perturbed by block column j (j < 8); columns 8, 9 are the roller spin rates,
@@ -564,6 +566,36 @@ def contact_set_changed(cload, jsig):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
+def _y_difference_sign(y, sgn, y_min, dy, step):  # type: ignore[no-untyped-def]
+    """Direction (+1.0 or -1.0) of the lateral column's difference for one wheel.
+
+    The contact kernel interpolates the geometry table linearly in y but takes the gap slope
+    (the -slope * vy part of the normal penetration rate) per table cell, so the normal
+    damping force jumps at every table node by P_DAMP_N * (slope change) * vy * cos(gamma)
+    (the slope changes by 0.02 to 0.3 per node on the flange). A one-sided difference whose
+    step straddles a node divides that jump by the step. Measured in the run-down's hunting
+    limit cycle (vy about 0.2 m/s), 0.2 nm below a node at y = 2.15 mm: 1.7e7 instead of
+    -6.5e5 1/s^2 in the lateral row, -3.5e8 instead of 1.05e7 in the roll row, and the block
+    had a real eigenvalue of 3.3e3 1/s (2.3e3 to 6.5e3 in the other blow-ups), at or beyond
+    the W-method's pole 1 / (gamma h) = 2343 1/s: W singular or indefinite, the step
+    amplified hundreds of times. So the step is taken away from a node closer than two
+    steps, and the perturbed position stays in the table cell of y (a cell is 5000 steps
+    wide): the difference is then the derivative of the branch the state is on.
+
+    y: wheelset lateral displacement; sgn: +1 left wheel, -1 right wheel (mirrored table:
+    the wheel sees sgn * y); step: the perturbation of y (> 0).
+    """
+    xi = (sgn * y - y_min) / dy
+    t = xi - math.floor(xi)
+    margin = 2.0 * step / dy
+    if sgn > 0.0:
+        # +step moves the wheel's coordinate up: away from the upper node if it is close
+        return -1.0 if t > 1.0 - margin else 1.0
+    # the right wheel's coordinate moves down with +step
+    return -1.0 if t < margin else 1.0
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def fast_jacobian(  # type: ignore[no-untyped-def]
     x,
     mp,
@@ -591,7 +623,9 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     Block order: z, roll, the rates of x, y, z, roll, yaw, spin, roller left, roller right, y.
     One-sided differences; each column perturbs one entry of the wheelset kinematics ws (or
     one roller's spin rate, which only its own wheel sees, so the other wheel is not
-    re-evaluated). The drive and brake contributions to the diagonal are added analytically.
+    re-evaluated). The y column is differenced per wheel forwards, or backwards where a
+    forward step would leave the wheel's geometry-table cell (see _y_difference_sign). The
+    drive and brake contributions to the diagonal are added analytically.
     jsig: float64[4], overwritten with the contact set the Jacobian was taken in (per wheel 1.0
     in contact, 0.0 not; see contact_set_changed).
     c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
@@ -607,15 +641,18 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
         vref = abs(om_l * rr)
         vref = max(vref, 1.0)
         dv = 1.0e-6 * vref
+        # direction of the y column's difference for the left and the right wheel
+        ysg0 = _y_difference_sign(ws[ck.WS_Y], 1.0, y_min, dy, _POS_STEP)
+        ysg1 = _y_difference_sign(ws[ck.WS_Y], -1.0, y_min, dy, _POS_STEP)
         # jj = 0: unperturbed evaluation into c0/acc0; jj = j + 1: column j into c1/acc1.
         # One call site of the contact kernel keeps the compiled code (and compile time) small.
         for jj in range(N_FAST + 1):
             j = jj - 1
             step = 0.0
             if j in (0, 10):
-                step = 1.0e-8
+                step = _POS_STEP
             elif j == 1:
-                step = 1.0e-8 / b0
+                step = _POS_STEP / b0
             elif j in (5, 6):
                 step = dv / b0
             elif j == 7:
@@ -639,9 +676,16 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 om = om_l if s == 0 else om_r
                 if j == 8 + s:
                     om = om + step
+                ysg = ysg0 if s == 0 else ysg1
+                if j == 10:
+                    ws[iw] = orig + ysg * step
                 _side_block_acc(
                     w, s, om, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c
                 )
+                if j == 10 and ysg < 0.0:
+                    # backward difference, stored as its forward mirror image
+                    for r in range(7):
+                        c1[7 * s + r] = 2.0 * c0[7 * s + r] - c1[7 * s + r]
             if j < 0:
                 _assemble_block_acc(ws, c0, acc0)
                 for sd in range(2):
