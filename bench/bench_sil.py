@@ -19,6 +19,9 @@ Figures (one JSON object on the last line of stdout):
                           (lockstep_lag 0: each frame waits for the answer to the last state);
     lockstep_rtf_lag1     the same, pipelined (lockstep_lag 1: the answer to frame k is
                           applied from frame k + 2, so sim and controller overlap);
+    lockstep_rtf_spin     lag 0 again, sim and controller polling for each other's message
+                          for --lockstep-spin s before they block (off by default in the
+                          nodes and in rig up, see docs/rig_sim.md);
     machine_during_window steal_pct (time the hypervisor gave another guest), idle_pct and
                           niced_pct (other niced work) of the whole machine over the window,
                           from /proc/stat: on a shared VM, read the timing figures with them;
@@ -50,7 +53,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
 
-#: rig_tools.suite.LOCKSTEP_SPIN_S (not imported here: the module needs the ROS workspace)
+#: The extra lag-0 lockstep run polls this long [s] before blocking (rig_sim lockstep_spin and
+#: the controller's wait_spin); the other runs use the nodes' default (0: block at once).
 LOCKSTEP_SPIN_S = 0.0005
 
 COMMAND_SOURCE = ROOT / "test" / "nodes" / "sim_command_source.py"
@@ -262,16 +266,16 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
 
 
 def lockstep_phase(
-    args: argparse.Namespace, env: dict[str, str], run_dir: Path, *, lag: int
+    args: argparse.Namespace, env: dict[str, str], run_dir: Path, *, lag: int, spin: float = 0.0
 ) -> dict[str, Any]:
     from rig_tools.launcher import ProcessSet
 
     probe = DiagnosticsProbe(int(env["ROS_DOMAIN_ID"]))
-    procs = ProcessSet(run_dir / f"lockstep_lag{lag}", env)
+    procs = ProcessSet(run_dir / f"lockstep_lag{lag}_spin{spin:g}", env)
     try:
         # no real-time priority in lockstep: the loops wait for each other's messages
         _, controller = start_controller(
-            procs, mode="lockstep", priority=0, wait_spin=args.lockstep_spin
+            procs, mode="lockstep", priority=0, wait_spin=spin
         )
         sim_proc = procs.start_node(
             "rig_sim",
@@ -282,7 +286,7 @@ def lockstep_phase(
                 "duration": float(args.lockstep_duration),
                 "exit_when_done": True,
                 "lockstep_lag": lag,
-                "lockstep_spin": args.lockstep_spin,
+                "lockstep_spin": spin,
             },
         )
         machine0 = machine_ticks()
@@ -367,8 +371,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--lockstep-spin", type=float, default=LOCKSTEP_SPIN_S,
-        help="lockstep runs: rig_sim lockstep_spin and the controller's wait_spin [s] "
-        f"(default {LOCKSTEP_SPIN_S:g}, as rig up runs lockstep)",
+        help="an extra lag-0 lockstep run with this rig_sim lockstep_spin and controller "
+        f"wait_spin [s] (default {LOCKSTEP_SPIN_S:g}; 0: no extra run)",
     )
     parser.add_argument(
         "--floor-duration",
@@ -397,6 +401,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"lockstep phase (lag 0): {json.dumps(ls, default=str)}", flush=True)
             ls1 = lockstep_phase(args, env, run_dir, lag=1)
             print(f"lockstep phase (lag 1): {json.dumps(ls1, default=str)}", flush=True)
+            lss: dict[str, Any] = {"sim": {}, "machine": {}}
+            if args.lockstep_spin > 0:
+                lss = lockstep_phase(args, env, run_dir, lag=0, spin=args.lockstep_spin)
+                print(f"lockstep phase (lag 0, polling): {json.dumps(lss, default=str)}")
     finally:
         lease.release()
     sim = rt["sim"]
@@ -425,13 +433,16 @@ def main(argv: list[str] | None = None) -> int:
         "suite_cpu_pct": round(sum(rt["cpu"].values()), 1),
         "cpu_threads_pct": rt["cpu_threads"],
         "lockstep_sim_s": args.lockstep_duration,
-        "lockstep_spin_ms": args.lockstep_spin * 1e3,
         "lockstep_wall_s": round(_f(ls["sim"], "loop_wall_s"), 3),
         "lockstep_rtf": round(_f(ls["sim"], "real_time_factor"), 3),
         "lockstep_timeouts": int(_f(ls["sim"], "lockstep_timeouts")),
         "lockstep_rtf_lag1": round(_f(ls1["sim"], "real_time_factor"), 3),
+        "lockstep_spin_ms": args.lockstep_spin * 1e3,
+        "lockstep_rtf_spin": round(_f(lss["sim"], "real_time_factor"), 3),
         "lockstep_timeouts_lag1": int(_f(ls1["sim"], "lockstep_timeouts")),
-        "machine_during_lockstep": {"lag0": ls["machine"], "lag1": ls1["machine"]},
+        "machine_during_lockstep": {
+            "lag0": ls["machine"], "lag1": ls1["machine"], "lag0_spin": lss["machine"]
+        },
         "exit_codes": rt["exit_codes"],
         "machine_during_window": rt["machine"],
         "empty_loop": _floor_figures(floor, args.spin_margin),

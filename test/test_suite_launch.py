@@ -109,16 +109,3 @@ def test_rig_up_asks_for_real_time_scheduling_only_where_the_loops_keep_the_cloc
             scenario="braking", mode=mode, variant="realtime", duration=1.0, run_dir="/tmp/x"
         )
         assert overrides.get(controller.key, {}).get("realtime_priority") == expected, mode
-
-
-def test_rig_up_polls_before_blocking_only_in_lockstep() -> None:
-    """In lockstep sim and controller take turns and poll briefly for each other's message;
-    in the other modes the controller must block at once (a poll would burn CPU every frame)."""
-    for mode in ("realtime", "fast", "lockstep"):
-        overrides = suite.node_overrides(
-            scenario="braking", mode=mode, variant="realtime", duration=1.0, run_dir="/tmp/x"
-        )
-        spin = suite.LOCKSTEP_SPIN_S if mode == "lockstep" else None
-        assert overrides[suite.SIMULATOR.key].get("lockstep_spin") == spin, mode
-        assert overrides.get(suite.CONTROLLER.key, {}).get("wait_spin") == spin, mode
-    assert 0.0 < suite.LOCKSTEP_SPIN_S <= 0.002

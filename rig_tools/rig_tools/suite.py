@@ -59,12 +59,6 @@ SUITE_NODES: Final = tuple(node for process in SUITE for node in process.nodes)
 SUITE_PARAMS_NAME: Final = "suite.yaml"
 
 
-#: Lockstep runs of the suite: how long [s] the sim polls for the controller's answer and the
-#: controller for the next joint state before blocking (bench_sil: lag-0 lockstep real-time
-#: factor 2.06 - 2.20 blocking at once, 2.35 - 2.99 with 0.5 ms, on a quiet host).
-LOCKSTEP_SPIN_S = 0.0005
-
-
 def suite_params_file() -> Path:
     """The installed default parameter file of the suite."""
     from ament_index_python.packages import get_package_share_directory
@@ -105,11 +99,8 @@ def node_overrides(
         # Fast and lockstep runs wait on messages, not on the clock: a FIFO control thread
         # would only preempt the middleware threads that bring them.
         overrides[CONTROLLER.key] = {"realtime_priority": 0}
-    if mode == "lockstep":
-        # Sim and controller take turns: each polls briefly for the other's message before it
-        # blocks, which saves two thread wake-ups per frame (docs/rig_sim.md, lockstep).
-        overrides[SIMULATOR.key]["lockstep_spin"] = LOCKSTEP_SPIN_S
-        overrides[CONTROLLER.key]["wait_spin"] = LOCKSTEP_SPIN_S
+    # No lockstep polling (rig_sim lockstep_spin, the controller's wait_spin) in the suite: the
+    # observers need the CPU a poller would take (docs/rig_sim.md, lockstep).
     return overrides
 
 
