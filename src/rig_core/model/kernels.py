@@ -39,12 +39,18 @@ Integrators (fixed step h, ``n_steps`` per output frame):
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
+import numpy.typing as npt
 from numba import njit
 
 from rig_core.contact import kernels as ck
 from rig_core.model.clock import mono_ns
 from rig_core.model.layout import DRIVE0, N_Q, ROLLER0, SPIN0, V0
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 # --- scalar model parameters mp[] -------------------------------------------------------------
 M_G = 0  #: gravity [m/s^2]
@@ -101,6 +107,51 @@ FAULT_NAN = 1
 FAULT_PENETRATION = 2
 FAULT_DISPLACEMENT = 3
 FAULT_ROTATION = 4
+
+
+# --- array containers -------------------------------------------------------------------------
+# Arrays that always travel together are passed as one NamedTuple (numba compiles a namedtuple of
+# arrays into a struct of array views: field access costs nothing at run time). From Python,
+# pass them to run_frames as plain tuples of their fields (``tuple(container)``): the dispatcher
+# types a plain tuple in C, a namedtuple in Python (microseconds per call for some 60 arrays).
+
+
+class Couplings(NamedTuple):
+    """Coupling element tables (:class:`rig_core.model.couplings.CouplingArrays` without cg and
+    names), one row per element e.
+
+    Each element acts between body ``ab[e, 0]`` (a) and body ``ab[e, 1]`` (b; -1: the rig
+    frame) at the points ``pa[e]`` on a and ``pb[e]`` on b (offsets from the nominal CGs, rig
+    axes) [m].
+    """
+
+    bu_ab: IntArray  #: bushings: bodies, int64[n_bu, 2]
+    bu_pa: FloatArray  #: float64[n_bu, 3]
+    bu_pb: FloatArray  #: float64[n_bu, 3]
+    bu_k: FloatArray  #: stiffness x, y, z, roll, pitch, yaw, float64[n_bu, 6]
+    bu_c: FloatArray  #: damping, float64[n_bu, 6]
+    bu_f0: FloatArray  #: preload force on a, float64[n_bu, 3] [N]
+    bs_ab: IntArray  #: bumpstops: bodies, int64[n_bs, 2]
+    bs_pa: FloatArray  #: float64[n_bs, 3]
+    bs_pb: FloatArray  #: float64[n_bs, 3]
+    bs_axis: IntArray  #: axis 0, 1, 2 (x, y, z), int64[n_bs]
+    bs_gap: FloatArray  #: clearance +-gap, float64[n_bs] [m]
+    bs_k: FloatArray  #: stiffness beyond the gap, float64[n_bs] [N/m]
+    we_ab: IntArray  #: friction wedges: bodies, int64[n_we, 2]
+    we_pa: FloatArray  #: float64[n_we, 3]
+    we_pb: FloatArray  #: float64[n_we, 3]
+    we_prm: FloatArray  #: f_s0, k_s, tan(alpha), mu, v_eps, float64[n_we, 5]
+
+
+class Contact(NamedTuple):
+    """Wheel-roller contact tables (see :class:`rig_core.contact.ContactModel`) and the friction
+    set each wheel uses."""
+
+    geom: FloatArray  #: geometry table of the left wheel, float64[3, N_GEOM, n_y] (read-only)
+    y_min: float  #: first lateral grid node of geom [m]
+    dy: float  #: lateral grid spacing of geom [m]
+    prm_tab: FloatArray  #: packed contact parameters per friction set, float64[n_sets, N_PRM]
+    wrow: IntArray  #: row of prm_tab used by each wheel in the current frame, int64[4]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -174,43 +225,21 @@ def _apply_at(F6, b, pts, e, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def coupling_forces(  # type: ignore[no-untyped-def]
-    P6,
-    V6,
-    F6,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    ma,
-    mb,
-):
+def coupling_forces(P6, V6, F6, cp, ma, mb):  # type: ignore[no-untyped-def]
     """Add the forces of all coupling elements to F6 (ma, mb: float64[6] scratch)."""
-    for e in range(bu_ab.shape[0]):
-        a = bu_ab[e, 0]
-        b = bu_ab[e, 1]
-        _point_disp_vel(P6, V6, a, bu_pa, e, ma)
-        _point_disp_vel(P6, V6, b, bu_pb, e, mb)
-        fx = bu_f0[e, 0] + bu_k[e, 0] * (mb[0] - ma[0]) + bu_c[e, 0] * (mb[3] - ma[3])
-        fy = bu_f0[e, 1] + bu_k[e, 1] * (mb[1] - ma[1]) + bu_c[e, 1] * (mb[4] - ma[4])
-        fz = bu_f0[e, 2] + bu_k[e, 2] * (mb[2] - ma[2]) + bu_c[e, 2] * (mb[5] - ma[5])
-        _apply_at(F6, a, bu_pa, e, fx, fy, fz, 1.0)
-        _apply_at(F6, b, bu_pb, e, fx, fy, fz, -1.0)
+    for e in range(cp.bu_ab.shape[0]):
+        a = cp.bu_ab[e, 0]
+        b = cp.bu_ab[e, 1]
+        _point_disp_vel(P6, V6, a, cp.bu_pa, e, ma)
+        _point_disp_vel(P6, V6, b, cp.bu_pb, e, mb)
+        fx = cp.bu_f0[e, 0] + cp.bu_k[e, 0] * (mb[0] - ma[0]) + cp.bu_c[e, 0] * (mb[3] - ma[3])
+        fy = cp.bu_f0[e, 1] + cp.bu_k[e, 1] * (mb[1] - ma[1]) + cp.bu_c[e, 1] * (mb[4] - ma[4])
+        fz = cp.bu_f0[e, 2] + cp.bu_k[e, 2] * (mb[2] - ma[2]) + cp.bu_c[e, 2] * (mb[5] - ma[5])
+        _apply_at(F6, a, cp.bu_pa, e, fx, fy, fz, 1.0)
+        _apply_at(F6, b, cp.bu_pb, e, fx, fy, fz, -1.0)
         for g in range(3):
-            kr = bu_k[e, 3 + g]
-            cr = bu_c[e, 3 + g]
+            kr = cp.bu_k[e, 3 + g]
+            cr = cp.bu_c[e, 3 + g]
             if kr != 0.0 or cr != 0.0:
                 th_a = P6[a, 3 + g] if a >= 0 else 0.0
                 th_b = P6[b, 3 + g] if b >= 0 else 0.0
@@ -221,37 +250,37 @@ def coupling_forces(  # type: ignore[no-untyped-def]
                     F6[a, 3 + g] += m
                 if b >= 0:
                     F6[b, 3 + g] -= m
-    for e in range(bs_ab.shape[0]):
-        a = bs_ab[e, 0]
-        b = bs_ab[e, 1]
-        ax = bs_axis[e]
-        d = _point_disp_axis(P6, b, bs_pb, e, ax) - _point_disp_axis(P6, a, bs_pa, e, ax)
-        gap = bs_gap[e]
+    for e in range(cp.bs_ab.shape[0]):
+        a = cp.bs_ab[e, 0]
+        b = cp.bs_ab[e, 1]
+        ax = cp.bs_axis[e]
+        d = _point_disp_axis(P6, b, cp.bs_pb, e, ax) - _point_disp_axis(P6, a, cp.bs_pa, e, ax)
+        gap = cp.bs_gap[e]
         f = 0.0
         if d > gap:
-            f = bs_k[e] * (d - gap)
+            f = cp.bs_k[e] * (d - gap)
         elif d < -gap:
-            f = bs_k[e] * (d + gap)
+            f = cp.bs_k[e] * (d + gap)
         if f != 0.0:
             fx = f if ax == 0 else 0.0
             fy = f if ax == 1 else 0.0
             fz = f if ax == 2 else 0.0
-            _apply_at(F6, a, bs_pa, e, fx, fy, fz, 1.0)
-            _apply_at(F6, b, bs_pb, e, fx, fy, fz, -1.0)
-    for e in range(we_ab.shape[0]):
-        a = we_ab[e, 0]
-        b = we_ab[e, 1]
-        _point_disp_vel(P6, V6, a, we_pa, e, ma)
-        _point_disp_vel(P6, V6, b, we_pb, e, mb)
-        fs = we_prm[e, 0] + we_prm[e, 1] * (mb[2] - ma[2])
+            _apply_at(F6, a, cp.bs_pa, e, fx, fy, fz, 1.0)
+            _apply_at(F6, b, cp.bs_pb, e, fx, fy, fz, -1.0)
+    for e in range(cp.we_ab.shape[0]):
+        a = cp.we_ab[e, 0]
+        b = cp.we_ab[e, 1]
+        _point_disp_vel(P6, V6, a, cp.we_pa, e, ma)
+        _point_disp_vel(P6, V6, b, cp.we_pb, e, mb)
+        fs = cp.we_prm[e, 0] + cp.we_prm[e, 1] * (mb[2] - ma[2])
         fs = max(fs, 0.0)
-        normal = fs / we_prm[e, 2]
+        normal = fs / cp.we_prm[e, 2]
         dvy = mb[4] - ma[4]
         dvz = mb[5] - ma[5]
-        veps = we_prm[e, 4]
-        scale = we_prm[e, 3] * normal / math.sqrt(dvy * dvy + dvz * dvz + veps * veps)
-        _apply_at(F6, a, we_pa, e, 0.0, scale * dvy, fs + scale * dvz, 1.0)
-        _apply_at(F6, b, we_pb, e, 0.0, scale * dvy, fs + scale * dvz, -1.0)
+        veps = cp.we_prm[e, 4]
+        scale = cp.we_prm[e, 3] * normal / math.sqrt(dvy * dvy + dvz * dvz + veps * veps)
+        _apply_at(F6, a, cp.we_pa, e, 0.0, scale * dvy, fs + scale * dvz, 1.0)
+        _apply_at(F6, b, cp.we_pb, e, 0.0, scale * dvy, fs + scale * dvz, -1.0)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -270,9 +299,7 @@ def _fill_ws(P6, V6, x, w, ws):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def contact_forces(  # type: ignore[no-untyped-def]
-    x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux, write
-):
+def contact_forces(x, P6, V6, F6, mp, contact, ws, cload, ccont, troll, aux, write):  # type: ignore[no-untyped-def]
     """Evaluate the four wheel-roller contacts; add their loads to F6 (wheelsets).
 
     write: also fill the per-point contact table ccont (output evaluations only).
@@ -298,14 +325,14 @@ def contact_forces(  # type: ignore[no-untyped-def]
         for s in range(2):
             k = 2 * w + s
             troll[k] = ck.wheel_roller_load(
-                geom,
-                y_min,
-                dy,
+                contact.geom,
+                contact.y_min,
+                contact.dy,
                 s,
                 npts,
                 ws,
                 x[ROLLER0 + k],
-                prm_tab[wrow[k]],
+                contact.prm_tab[contact.wrow[k]],
                 cload[k],
                 ccont[k],
                 write,
@@ -383,27 +410,8 @@ def rhs(  # type: ignore[no-untyped-def]
     pmap,
     qbody,
     qgen,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
+    couplings,
+    contact,
     P6,
     V6,
     F6,
@@ -431,36 +439,12 @@ def rhs(  # type: ignore[no-untyped-def]
     for b in range(F6.shape[0]):
         for c in range(6):
             F6[b, c] = 0.0
-    contact_forces(
-        x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux, output
-    )
+    contact_forces(x, P6, V6, F6, mp, contact, ws, cload, ccont, troll, aux, output)
     if timing:
         t1 = mono_ns()
         tacc[PH_CONTACT] += t1 - t0
         t0 = t1
-    coupling_forces(
-        P6,
-        V6,
-        F6,
-        bu_ab,
-        bu_pa,
-        bu_pb,
-        bu_k,
-        bu_c,
-        bu_f0,
-        bs_ab,
-        bs_pa,
-        bs_pb,
-        bs_axis,
-        bs_gap,
-        bs_k,
-        we_ab,
-        we_pa,
-        we_pb,
-        we_prm,
-        ma,
-        mb,
-    )
+    coupling_forces(P6, V6, F6, couplings, ma, mb)
     if timing:
         t1 = mono_ns()
         tacc[PH_COUPLINGS] += t1 - t0
@@ -489,9 +473,7 @@ _JAC_WS = (
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _side_block_acc(  # type: ignore[no-untyped-def]
-    w, s, roller_omega, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, out
-):
+def _side_block_acc(w, s, roller_omega, mp, mass6, contact, ws, cload, ccont, out):  # type: ignore[no-untyped-def]
     """Contact-only acceleration contributions of wheel k = 2 w + s to the fast block.
 
     out[7 s + 0 .. 7 s + 5]: rows 2..7 (x, y, z, roll, yaw rates and spin); out[7 s + 6]: the
@@ -505,14 +487,14 @@ def _side_block_acc(  # type: ignore[no-untyped-def]
     k = 2 * w + s
     b = 4 + w
     tr = ck.wheel_roller_load(
-        geom,
-        y_min,
-        dy,
+        contact.geom,
+        contact.y_min,
+        contact.dy,
         s,
         int(mp[M_N_POINTS]),
         ws,
         roller_omega,
-        prm_tab[wrow[k]],
+        contact.prm_tab[contact.wrow[k]],
         cload[k],
         ccont[k],
         False,
@@ -597,26 +579,7 @@ def _y_difference_sign(y, sgn, y_min, dy, step):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def fast_jacobian(  # type: ignore[no-untyped-def]
-    x,
-    mp,
-    mass6,
-    pmap,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
-    P6,
-    V6,
-    ws,
-    cload,
-    ccont,
-    jac,
-    jsig,
-    c0,
-    c1,
-    acc0,
-    acc1,
+    x, mp, mass6, pmap, contact, P6, V6, ws, cload, ccont, jac, jsig, c0, c1, acc0, acc1
 ):
     """Finite-difference Jacobian jac[w] (11 x 11) of the contact-coupled block of wheelset w.
 
@@ -642,8 +605,8 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
         vref = max(vref, 1.0)
         dv = 1.0e-6 * vref
         # direction of the y column's difference for the left and the right wheel
-        ysg0 = _y_difference_sign(ws[ck.WS_Y], 1.0, y_min, dy, _POS_STEP)
-        ysg1 = _y_difference_sign(ws[ck.WS_Y], -1.0, y_min, dy, _POS_STEP)
+        ysg0 = _y_difference_sign(ws[ck.WS_Y], 1.0, contact.y_min, contact.dy, _POS_STEP)
+        ysg1 = _y_difference_sign(ws[ck.WS_Y], -1.0, contact.y_min, contact.dy, _POS_STEP)
         # jj = 0: unperturbed evaluation into c0/acc0; jj = j + 1: column j into c1/acc1.
         # One call site of the contact kernel keeps the compiled code (and compile time) small.
         for jj in range(N_FAST + 1):
@@ -679,9 +642,7 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 ysg = ysg0 if s == 0 else ysg1
                 if j == 10:
                     ws[iw] = orig + ysg * step
-                _side_block_acc(
-                    w, s, om, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c
-                )
+                _side_block_acc(w, s, om, mp, mass6, contact, ws, cload, ccont, c)
                 if j == 10 and ysg < 0.0:
                     # backward difference, stored as its forward mirror image
                     for r in range(7):
@@ -848,27 +809,8 @@ def frame_step(  # type: ignore[no-untyped-def]
     pmap,
     qbody,
     qgen,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
+    couplings,
+    contact,
     P6,
     V6,
     F6,
@@ -925,11 +867,7 @@ def frame_step(  # type: ignore[no-untyped-def]
             mp,
             mass6,
             pmap,
-            geom,
-            y_min,
-            dy,
-            prm_tab,
-            wrow,
+            contact,
             P6,
             V6,
             ws,
@@ -965,27 +903,8 @@ def frame_step(  # type: ignore[no-untyped-def]
                     pmap,
                     qbody,
                     qgen,
-                    bu_ab,
-                    bu_pa,
-                    bu_pb,
-                    bu_k,
-                    bu_c,
-                    bu_f0,
-                    bs_ab,
-                    bs_pa,
-                    bs_pb,
-                    bs_axis,
-                    bs_gap,
-                    bs_k,
-                    we_ab,
-                    we_pa,
-                    we_pb,
-                    we_prm,
-                    geom,
-                    y_min,
-                    dy,
-                    prm_tab,
-                    wrow,
+                    couplings,
+                    contact,
                     P6,
                     V6,
                     F6,
@@ -1012,11 +931,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                     mp,
                     mass6,
                     pmap,
-                    geom,
-                    y_min,
-                    dy,
-                    prm_tab,
-                    wrow,
+                    contact,
                     P6,
                     V6,
                     ws,
@@ -1046,27 +961,8 @@ def frame_step(  # type: ignore[no-untyped-def]
                 pmap,
                 qbody,
                 qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
+                couplings,
+                contact,
                 P6,
                 V6,
                 F6,
@@ -1102,27 +998,8 @@ def frame_step(  # type: ignore[no-untyped-def]
                     pmap,
                     qbody,
                     qgen,
-                    bu_ab,
-                    bu_pa,
-                    bu_pb,
-                    bu_k,
-                    bu_c,
-                    bu_f0,
-                    bs_ab,
-                    bs_pa,
-                    bs_pb,
-                    bs_axis,
-                    bs_gap,
-                    bs_k,
-                    we_ab,
-                    we_pa,
-                    we_pb,
-                    we_prm,
-                    geom,
-                    y_min,
-                    dy,
-                    prm_tab,
-                    wrow,
+                    couplings,
+                    contact,
                     P6,
                     V6,
                     F6,
@@ -1148,27 +1025,8 @@ def frame_step(  # type: ignore[no-untyped-def]
                 pmap,
                 qbody,
                 qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
+                couplings,
+                contact,
                 P6,
                 V6,
                 F6,
@@ -1194,27 +1052,8 @@ def frame_step(  # type: ignore[no-untyped-def]
                 pmap,
                 qbody,
                 qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
+                couplings,
+                contact,
                 P6,
                 V6,
                 F6,
@@ -1240,27 +1079,8 @@ def frame_step(  # type: ignore[no-untyped-def]
                 pmap,
                 qbody,
                 qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
+                couplings,
+                contact,
                 P6,
                 V6,
                 F6,
@@ -1338,27 +1158,8 @@ def run_frames(  # type: ignore[no-untyped-def]
     pmap,
     qbody,
     qgen,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
+    couplings_fields,
+    contact_fields,
     P6,
     V6,
     F6,
@@ -1395,7 +1196,11 @@ def run_frames(  # type: ignore[no-untyped-def]
     dimension is >= n_frames, else not written). frame0: index of the first frame (sets the
     Jacobian refresh and timing sample schedule). Returns (frames done, fault code); stops at
     the first fault with x holding the last good state.
+    couplings_fields, contact_fields: a Couplings and a Contact, or plain tuples of their
+    fields (the fast way to call from Python, see the array containers).
     """
+    couplings = Couplings(*couplings_fields)
+    contact = Contact(*contact_fields)
     n_state = x.shape[0]
     record = rec.shape[0] >= n_frames
     code = check_fault(x, mp, qkind, fidx)
@@ -1404,7 +1209,7 @@ def run_frames(  # type: ignore[no-untyped-def]
     for f in range(n_frames):
         frame = frame0 + f
         for k in range(4):
-            wrow[k] = wrow_seq[f, k]
+            contact.wrow[k] = wrow_seq[f, k]
         inp = inp_seq[f]
         # scheduled refresh, or (W-method only) a wheel landed / lifted off during the previous
         # frame: its output evaluation left the loads of x in cload. RK4 takes only its substep
@@ -1437,27 +1242,8 @@ def run_frames(  # type: ignore[no-untyped-def]
             pmap,
             qbody,
             qgen,
-            bu_ab,
-            bu_pa,
-            bu_pb,
-            bu_k,
-            bu_c,
-            bu_f0,
-            bs_ab,
-            bs_pa,
-            bs_pb,
-            bs_axis,
-            bs_gap,
-            bs_k,
-            we_ab,
-            we_pa,
-            we_pb,
-            we_prm,
-            geom,
-            y_min,
-            dy,
-            prm_tab,
-            wrow,
+            couplings,
+            contact,
             P6,
             V6,
             F6,
@@ -1504,27 +1290,8 @@ def run_frames(  # type: ignore[no-untyped-def]
             pmap,
             qbody,
             qgen,
-            bu_ab,
-            bu_pa,
-            bu_pb,
-            bu_k,
-            bu_c,
-            bu_f0,
-            bs_ab,
-            bs_pa,
-            bs_pb,
-            bs_axis,
-            bs_gap,
-            bs_k,
-            we_ab,
-            we_pa,
-            we_pb,
-            we_prm,
-            geom,
-            y_min,
-            dy,
-            prm_tab,
-            wrow,
+            couplings,
+            contact,
             P6,
             V6,
             F6,

@@ -139,6 +139,7 @@ class RigModel:
             wet_row=cm.friction_set_index(p.s("contact.wet_set")),
         )
         self._cp = couplings if couplings is not None else build_couplings(p, variant)
+        self._couplings = kern.Couplings(*(getattr(self._cp, f) for f in kern.Couplings._fields))
         self._r0 = float(cm.config.wheel_radius)
         self._R = float(cm.config.roller_radius)
         self._b0 = float(cm.config.contact_half_distance)
@@ -219,6 +220,13 @@ class RigModel:
             z(N_STATE) for _ in range(10)
         ]
         self._wrow = np.zeros(4, dtype=np.int64)
+        self._contact_tables = kern.Contact(
+            geom=cm.geom,
+            y_min=cm.y_min,
+            dy=cm.dy,
+            prm_tab=self._contact.prm_tab,
+            wrow=self._wrow,
+        )
         self._custom_rows = np.full(4, self._contact.dry_row, dtype=np.int64)
         self._inp_buf = z((1, kern.N_INP))
         self._wrow_buf = np.zeros((1, 4), dtype=np.int64)
@@ -504,9 +512,7 @@ class RigModel:
 
     # ------------------------------------------------------------------ stepping
     def _kernel_args(self) -> tuple[object, ...]:
-        cp = self._cp
         w = self._w
-        cm = self._contact.model
         s = self._s
         return (
             self._mp,
@@ -514,27 +520,8 @@ class RigModel:
             self._pmap,
             self._qbody,
             self._qgen,
-            cp.bu_ab,
-            cp.bu_pa,
-            cp.bu_pb,
-            cp.bu_k,
-            cp.bu_c,
-            cp.bu_f0,
-            cp.bs_ab,
-            cp.bs_pa,
-            cp.bs_pb,
-            cp.bs_axis,
-            cp.bs_gap,
-            cp.bs_k,
-            cp.we_ab,
-            cp.we_pa,
-            cp.we_pb,
-            cp.we_prm,
-            cm.geom,
-            cm.y_min,
-            cm.dy,
-            self._contact.prm_tab,
-            self._wrow,
+            tuple(self._couplings),
+            tuple(self._contact_tables),
             w["P6"],
             w["V6"],
             w["F6"],
@@ -612,7 +599,18 @@ class RigModel:
 
     def _eval_output(self, inp: FloatArray) -> None:
         s = self._s
-        kern.rhs(self._x, s[12], inp, *self._args[:37], False, True)
+        a = self._args
+        kern.rhs(
+            self._x,
+            s[12],
+            inp,
+            *a[:5],
+            self._couplings,
+            self._contact_tables,
+            *a[7:18],
+            False,
+            True,
+        )
 
     def advance(self, n_frames: int, inputs: PlantInputs) -> FrameOutput:
         """Advance n_frames output frames with ``inputs`` held; report the last frame.

@@ -41,7 +41,6 @@ def _flange_state_at_node(m: RigModel, offset: float) -> np.ndarray:
 
 def _block_jacobian(m: RigModel, x: np.ndarray) -> np.ndarray:
     """kernels.fast_jacobian of state x with the model's arrays (friction rows as set)."""
-    cm = m._contact.model
     w = m._w
     jac = np.zeros((2, kern.N_FAST, kern.N_FAST))
     kern.fast_jacobian(
@@ -49,11 +48,7 @@ def _block_jacobian(m: RigModel, x: np.ndarray) -> np.ndarray:
         m._mp,
         m._mass6,
         m._pmap,
-        cm.geom,
-        cm.y_min,
-        cm.dy,
-        m._contact.prm_tab,
-        m._wrow,
+        m._contact_tables,
         w["P6"],
         w["V6"],
         w["ws"],
