@@ -116,6 +116,18 @@ FAULT_ROTATION = 4
 # types a plain tuple in C, a namedtuple in Python (microseconds per call for some 60 arrays).
 
 
+class ModelData(NamedTuple):
+    """Constant description of the model: scalar parameters, masses and the state index maps."""
+
+    mp: FloatArray  #: scalar model parameters, float64[N_MP] (indices M_*)
+    mass6: FloatArray  #: generalized mass per body and coordinate, float64[N_BODIES, 6]
+    pmap: IntArray  #: position index in x of body b's coordinate g (-1: none), int64[N_BODIES, 6]
+    qbody: IntArray  #: body of position i, int64[N_Q]
+    qgen: IntArray  #: coordinate (0..5: x, y, z, roll, pitch, yaw) of position i, int64[N_Q]
+    qkind: IntArray  #: 0 for a translation, 1 for a rotation, int64[N_Q]
+    fidx: IntArray  #: state indices of each wheelset's block (see N_FAST), int64[2, N_FAST]
+
+
 class Couplings(NamedTuple):
     """Coupling element tables (:class:`rig_core.model.couplings.CouplingArrays` without cg and
     names), one row per element e.
@@ -348,8 +360,9 @@ def contact_forces(x, P6, V6, F6, mp, contact, ws, cload, ccont, troll, aux, wri
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux):  # type: ignore[no-untyped-def]
+def accelerations(x, xd, inp, model, F6, troll, aux):  # type: ignore[no-untyped-def]
     """Mass and constraint phase: state derivative from the generalized forces."""
+    mp, mass6, qbody, qgen = model.mp, model.mass6, model.qbody, model.qgen
     g = mp[M_G]
     for i in range(N_Q):
         b = qbody[i]
@@ -405,11 +418,7 @@ def rhs(  # type: ignore[no-untyped-def]
     x,
     xd,
     inp,
-    mp,
-    mass6,
-    pmap,
-    qbody,
-    qgen,
+    model,
     couplings,
     contact,
     P6,
@@ -435,11 +444,11 @@ def rhs(  # type: ignore[no-untyped-def]
     t0 = 0
     if timing:
         t0 = mono_ns()
-    body_kinematics(x, pmap, P6, V6)
+    body_kinematics(x, model.pmap, P6, V6)
     for b in range(F6.shape[0]):
         for c in range(6):
             F6[b, c] = 0.0
-    contact_forces(x, P6, V6, F6, mp, contact, ws, cload, ccont, troll, aux, output)
+    contact_forces(x, P6, V6, F6, model.mp, contact, ws, cload, ccont, troll, aux, output)
     if timing:
         t1 = mono_ns()
         tacc[PH_CONTACT] += t1 - t0
@@ -449,7 +458,7 @@ def rhs(  # type: ignore[no-untyped-def]
         t1 = mono_ns()
         tacc[PH_COUPLINGS] += t1 - t0
         t0 = t1
-    accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
+    accelerations(x, xd, inp, model, F6, troll, aux)
     if timing:
         tacc[PH_MASS] += mono_ns() - t0
 
@@ -473,12 +482,13 @@ _JAC_WS = (
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _side_block_acc(w, s, roller_omega, mp, mass6, contact, ws, cload, ccont, out):  # type: ignore[no-untyped-def]
+def _side_block_acc(w, s, roller_omega, model, contact, ws, cload, ccont, out):  # type: ignore[no-untyped-def]
     """Contact-only acceleration contributions of wheel k = 2 w + s to the fast block.
 
     out[7 s + 0 .. 7 s + 5]: rows 2..7 (x, y, z, roll, yaw rates and spin); out[7 s + 6]: the
     roller row 8 + s. Zero without contact.
     """
+    mp, mass6 = model.mp, model.mass6
     o = 7 * s
     if mp[M_CONTACT_ON] < 0.5:
         for r in range(7):
@@ -578,9 +588,7 @@ def _y_difference_sign(y, sgn, y_min, dy, step):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def fast_jacobian(  # type: ignore[no-untyped-def]
-    x, mp, mass6, pmap, contact, P6, V6, ws, cload, ccont, jac, jsig, c0, c1, acc0, acc1
-):
+def fast_jacobian(x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, c0, c1, acc0, acc1):  # type: ignore[no-untyped-def]
     """Finite-difference Jacobian jac[w] (11 x 11) of the contact-coupled block of wheelset w.
 
     Block order: z, roll, the rates of x, y, z, roll, yaw, spin, roller left, roller right, y.
@@ -593,10 +601,11 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     in contact, 0.0 not; see contact_set_changed).
     c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
     """
+    mp = model.mp
     r0 = mp[M_R0]
     rr = mp[M_R_ROLLER]
     b0 = mp[M_B0]
-    body_kinematics(x, pmap, P6, V6)
+    body_kinematics(x, model.pmap, P6, V6)
     for w in range(2):
         _fill_ws(P6, V6, x, w, ws)
         om_l = x[ROLLER0 + 2 * w]
@@ -642,7 +651,7 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 ysg = ysg0 if s == 0 else ysg1
                 if j == 10:
                     ws[iw] = orig + ysg * step
-                _side_block_acc(w, s, om, mp, mass6, contact, ws, cload, ccont, c)
+                _side_block_acc(w, s, om, model, contact, ws, cload, ccont, c)
                 if j == 10 and ysg < 0.0:
                     # backward difference, stored as its forward mirror image
                     for r in range(7):
@@ -762,8 +771,9 @@ def spectral_radius(jac, vec, tmp):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
-    """Fault code of state x (FAULT_*); qkind[i] = 0 translation, 1 rotation."""
+def check_fault(x, model):  # type: ignore[no-untyped-def]
+    """Fault code of state x (FAULT_*): non-finite, or beyond a fault limit of mp."""
+    mp, qkind, fidx = model.mp, model.qkind, model.fidx
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
             return FAULT_NAN
@@ -783,12 +793,12 @@ def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _mass_phase(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing):  # type: ignore[no-untyped-def]
+def _mass_phase(x, xd, inp, model, F6, troll, aux, tacc, timing):  # type: ignore[no-untyped-def]
     """accelerations() with the mass-phase timing of rhs."""
     t0 = 0
     if timing:
         t0 = mono_ns()
-    accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
+    accelerations(x, xd, inp, model, F6, troll, aux)
     if timing:
         tacc[PH_MASS] += mono_ns() - t0
 
@@ -804,11 +814,7 @@ def frame_step(  # type: ignore[no-untyped-def]
     reuse,
     nsub,
     inp,
-    mp,
-    mass6,
-    pmap,
-    qbody,
-    qgen,
+    model,
     couplings,
     contact,
     P6,
@@ -822,7 +828,6 @@ def frame_step(  # type: ignore[no-untyped-def]
     ma,
     mb,
     tacc,
-    fidx,
     jac,
     jsig,
     lu,
@@ -863,46 +868,27 @@ def frame_step(  # type: ignore[no-untyped-def]
         if timing:
             tj = mono_ns()
         fast_jacobian(
-            x,
-            mp,
-            mass6,
-            pmap,
-            contact,
-            P6,
-            V6,
-            ws,
-            cload,
-            ccont,
-            jac,
-            jsig,
-            acc0,
-            acc1,
-            tmpn,
-            tmpn2,
+            x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, acc0, acc1, tmpn, tmpn2
         )
         if timing:
             tacc[PH_CONTACT] += mono_ns() - tj
         if method == 0:
-            lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
+            lu_factor_blocks(jac, model.mp[M_GAMMA] * h, lu, piv)
         else:
             rho = spectral_radius(jac, tmpn, tmpn2)
-            n = math.ceil(h * rho / mp[M_RHO_TARGET])
+            n = math.ceil(h * rho / model.mp[M_RHO_TARGET])
             nsub[0] = n if n > 1 else 1
     n_state = x.shape[0]
     if method == 0:
         for st in range(n_steps):
             if st == 0 and reuse:
-                _mass_phase(x, f1, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing)
+                _mass_phase(x, f1, inp, model, F6, troll, aux, tacc, timing)
             else:
                 rhs(
                     x,
                     f1,
                     inp,
-                    mp,
-                    mass6,
-                    pmap,
-                    qbody,
-                    qgen,
+                    model,
                     couplings,
                     contact,
                     P6,
@@ -927,40 +913,21 @@ def frame_step(  # type: ignore[no-untyped-def]
                 if timing:
                     tj = mono_ns()
                 fast_jacobian(
-                    x,
-                    mp,
-                    mass6,
-                    pmap,
-                    contact,
-                    P6,
-                    V6,
-                    ws,
-                    cload,
-                    ccont,
-                    jac,
-                    jsig,
-                    acc0,
-                    acc1,
-                    tmpn,
-                    tmpn2,
+                    x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, acc0, acc1, tmpn, tmpn2
                 )
-                lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
+                lu_factor_blocks(jac, model.mp[M_GAMMA] * h, lu, piv)
                 if timing:
                     tacc[PH_CONTACT] += mono_ns() - tj
             for i in range(n_state):
                 k1[i] = f1[i]
-            solve_blocks(k1, fidx, lu, piv, tmpn)
+            solve_blocks(k1, model.fidx, lu, piv, tmpn)
             for i in range(n_state):
                 xs[i] = x[i] + h * k1[i]
             rhs(
                 xs,
                 f2,
                 inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
+                model,
                 couplings,
                 contact,
                 P6,
@@ -979,7 +946,7 @@ def frame_step(  # type: ignore[no-untyped-def]
             )
             for i in range(n_state):
                 k2[i] = f2[i] - 2.0 * k1[i]
-            solve_blocks(k2, fidx, lu, piv, tmpn)
+            solve_blocks(k2, model.fidx, lu, piv, tmpn)
             for i in range(n_state):
                 x[i] += h * (1.5 * k1[i] + 0.5 * k2[i])
     else:
@@ -987,17 +954,13 @@ def frame_step(  # type: ignore[no-untyped-def]
         hs = h / ns
         for st in range(n_steps * ns):
             if st == 0 and reuse:
-                _mass_phase(x, f1, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing)
+                _mass_phase(x, f1, inp, model, F6, troll, aux, tacc, timing)
             else:
                 rhs(
                     x,
                     f1,
                     inp,
-                    mp,
-                    mass6,
-                    pmap,
-                    qbody,
-                    qgen,
+                    model,
                     couplings,
                     contact,
                     P6,
@@ -1020,11 +983,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 xs,
                 f2,
                 inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
+                model,
                 couplings,
                 contact,
                 P6,
@@ -1047,11 +1006,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 xs,
                 f3,
                 inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
+                model,
                 couplings,
                 contact,
                 P6,
@@ -1074,11 +1029,7 @@ def frame_step(  # type: ignore[no-untyped-def]
                 xs,
                 f4,
                 inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
+                model,
                 couplings,
                 contact,
                 P6,
@@ -1150,14 +1101,9 @@ def run_frames(  # type: ignore[no-untyped-def]
     wrow_seq,
     rec,
     summ,
-    qkind,
     xd,
     xb,
-    mp,
-    mass6,
-    pmap,
-    qbody,
-    qgen,
+    model_fields,
     couplings_fields,
     contact_fields,
     P6,
@@ -1171,7 +1117,6 @@ def run_frames(  # type: ignore[no-untyped-def]
     ma,
     mb,
     tacc,
-    fidx,
     jac,
     jsig,
     lu,
@@ -1196,14 +1141,15 @@ def run_frames(  # type: ignore[no-untyped-def]
     dimension is >= n_frames, else not written). frame0: index of the first frame (sets the
     Jacobian refresh and timing sample schedule). Returns (frames done, fault code); stops at
     the first fault with x holding the last good state.
-    couplings_fields, contact_fields: a Couplings and a Contact, or plain tuples of their
-    fields (the fast way to call from Python, see the array containers).
+    model_fields, couplings_fields, contact_fields: a ModelData, a Couplings and a Contact, or
+    plain tuples of their fields (the fast way to call from Python, see the array containers).
     """
+    model = ModelData(*model_fields)
     couplings = Couplings(*couplings_fields)
     contact = Contact(*contact_fields)
     n_state = x.shape[0]
     record = rec.shape[0] >= n_frames
-    code = check_fault(x, mp, qkind, fidx)
+    code = check_fault(x, model)
     if code != FAULT_NONE:
         return 0, code
     for f in range(n_frames):
@@ -1237,11 +1183,7 @@ def run_frames(  # type: ignore[no-untyped-def]
             reuse,
             nsub,
             inp,
-            mp,
-            mass6,
-            pmap,
-            qbody,
-            qgen,
+            model,
             couplings,
             contact,
             P6,
@@ -1255,7 +1197,6 @@ def run_frames(  # type: ignore[no-untyped-def]
             ma,
             mb,
             tacc,
-            fidx,
             jac,
             jsig,
             lu,
@@ -1276,7 +1217,7 @@ def run_frames(  # type: ignore[no-untyped-def]
         t0 = 0
         if timing:
             t0 = mono_ns()
-        code = check_fault(x, mp, qkind, fidx)
+        code = check_fault(x, model)
         if code != FAULT_NONE:
             for i in range(n_state):
                 x[i] = xb[i]
@@ -1285,11 +1226,7 @@ def run_frames(  # type: ignore[no-untyped-def]
             x,
             xd,
             inp,
-            mp,
-            mass6,
-            pmap,
-            qbody,
-            qgen,
+            model,
             couplings,
             contact,
             P6,

@@ -164,18 +164,15 @@ class RigModel:
         mp[kern.M_N_POINTS] = float(cm.n_points)
         mp[kern.M_RHO_TARGET] = 2.5  # RK4 real-axis stability limit is 2.785
         mp[kern.M_DRIVE_ON] = 1.0 if drive_enabled else 0.0
-        self._mp = mp
-        self._mass6 = mass_matrix(p)
-        self._pmap = position_map()
+        pmap = position_map()
         qb = np.zeros(N_Q, dtype=np.int64)
         qg = np.zeros(N_Q, dtype=np.int64)
         qk = np.zeros(N_Q, dtype=np.int64)
         for b in range(N_BODIES):
             for g in range(6):
-                i = self._pmap[b, g]
+                i = pmap[b, g]
                 if i >= 0:
                     qb[i], qg[i], qk[i] = b, g, 1 if g >= 3 else 0
-        self._qbody, self._qgen, self._qkind = qb, qg, qk
         fidx = np.zeros((2, kern.N_FAST), dtype=np.int64)
         for w, body in enumerate(("wheelset_front", "wheelset_rear")):
             fidx[w] = [
@@ -191,7 +188,9 @@ class RigModel:
                 ROLLER0 + 2 * w + 1,
                 STATE_INDEX[f"{body}.y"],
             ]
-        self._fidx = fidx
+        self._model_data = kern.ModelData(
+            mp=mp, mass6=mass_matrix(p), pmap=pmap, qbody=qb, qgen=qg, qkind=qk, fidx=fidx
+        )
 
         # work arrays (allocated once)
         z = np.zeros
@@ -276,7 +275,6 @@ class RigModel:
             self._wrow_buf[:0],
             self._norec,
             self._summ,
-            self._qkind,
             self._s[12],
             self._s[13],
             *self._args,
@@ -515,11 +513,7 @@ class RigModel:
         w = self._w
         s = self._s
         return (
-            self._mp,
-            self._mass6,
-            self._pmap,
-            self._qbody,
-            self._qgen,
+            tuple(self._model_data),
             tuple(self._couplings),
             tuple(self._contact_tables),
             w["P6"],
@@ -533,7 +527,6 @@ class RigModel:
             w["ma"],
             w["mb"],
             self._tacc,
-            self._fidx,
             self._jac,
             self._jsig,
             self._lu,
@@ -575,7 +568,6 @@ class RigModel:
             wrow_seq,
             rec,
             self._summ,
-            self._qkind,
             s[12],
             s[13],
             *self._args,
@@ -604,10 +596,10 @@ class RigModel:
             self._x,
             s[12],
             inp,
-            *a[:5],
+            self._model_data,
             self._couplings,
             self._contact_tables,
-            *a[7:18],
+            *a[3:14],
             False,
             True,
         )

@@ -45,9 +45,7 @@ def _block_jacobian(m: RigModel, x: np.ndarray) -> np.ndarray:
     jac = np.zeros((2, kern.N_FAST, kern.N_FAST))
     kern.fast_jacobian(
         x,
-        m._mp,
-        m._mass6,
-        m._pmap,
+        m._model_data,
         m._contact_tables,
         w["P6"],
         w["V6"],
@@ -94,7 +92,7 @@ def test_block_jacobian_at_a_table_node_on_the_flange():
     def acc(dy_: float) -> np.ndarray:
         ws = ws0.copy()
         ws[ck.WS_Y] += dy_
-        return _block_acc(cm, prm_rows, m._mass6, m._mp, ws, om_l, om_r, 0)
+        return _block_acc(cm, prm_rows, m._model_data.mass6, m._model_data.mp, ws, om_l, om_r, 0)
 
     acc0 = acc(0.0)
     assert acc0[4] > 50.0  # the left wheel's flange load lifts the wheelset (m/s^2)
@@ -104,7 +102,7 @@ def test_block_jacobian_at_a_table_node_on_the_flange():
     assert np.max(np.abs(fwd - back)) > 10.0 * np.max(np.abs(back))
     # the right wheel is in the air (no contribution): the column is the backward one
     assert np.max(np.abs(jac[:, _Y_COL] - back)) <= 1e-6 * np.max(np.abs(back))
-    gamma_h = m._mp[kern.M_GAMMA] * m.step_size
+    gamma_h = m._model_data.mp[kern.M_GAMMA] * m.step_size
     lam = np.linalg.eigvals(jac)
     assert gamma_h * lam.real.max() < 0.2, lam
     # with the forward column, the defect: a real eigenvalue beyond the pole 1 / (gamma h)

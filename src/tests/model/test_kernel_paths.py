@@ -110,7 +110,7 @@ def test_block_jacobian_equals_column_differences(variant):
     m.advance(1, sc.inputs_at(m.sim_time))
     jac = m.block_jacobian
     cm = m._contact.model
-    mp, mass6 = m._mp, m._mass6
+    mp, mass6 = m._model_data.mp, m._model_data.mass6
     r0, rr, b0 = mp[kern.M_R0], mp[kern.M_R_ROLLER], mp[kern.M_B0]
     for w in range(2):
         rows = m._wrow[2 * w : 2 * w + 2]
