@@ -166,6 +166,24 @@ class Contact(NamedTuple):
     wrow: IntArray  #: row of prm_tab used by each wheel in the current frame, int64[4]
 
 
+class Work(NamedTuple):
+    """Work arrays of one evaluation of the forces (rhs and fast_jacobian overwrite them).
+
+    After the output evaluation of a frame, aux and ccont hold the frame's outputs.
+    """
+
+    P6: FloatArray  #: displacement 6-vector of each body, float64[N_BODIES, 6]
+    V6: FloatArray  #: velocity 6-vector of each body, float64[N_BODIES, 6]
+    F6: FloatArray  #: generalized force on each body, float64[N_BODIES, 6]
+    ws: FloatArray  #: wheelset kinematics for the contact kernel, float64[ck.N_WS]
+    cload: FloatArray  #: contact load of each wheel on its wheelset, float64[4, ck.N_LOAD]
+    ccont: FloatArray  #: per-point contact table, float64[4, 3 (points per wheel), ck.N_CF]
+    troll: FloatArray  #: contact torque on each roller's spin, float64[4] [N m]
+    aux: FloatArray  #: auxiliary outputs, float64[N_AUX] (indices A_*)
+    ma: FloatArray  #: displacement and velocity of a coupling's point on body a, float64[6]
+    mb: FloatArray  #: the same on body b, float64[6]
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def body_kinematics(x, pmap, P6, V6):  # type: ignore[no-untyped-def]
     """Scatter the state into per-body 6-vectors of displacement P6 and velocity V6."""
@@ -237,8 +255,9 @@ def _apply_at(F6, b, pts, e, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def coupling_forces(P6, V6, F6, cp, ma, mb):  # type: ignore[no-untyped-def]
-    """Add the forces of all coupling elements to F6 (ma, mb: float64[6] scratch)."""
+def coupling_forces(cp, work):  # type: ignore[no-untyped-def]
+    """Add the forces of all coupling elements to work.F6 (from work.P6, work.V6)."""
+    P6, V6, F6, ma, mb = work.P6, work.V6, work.F6, work.ma, work.mb
     for e in range(cp.bu_ab.shape[0]):
         a = cp.bu_ab[e, 0]
         b = cp.bu_ab[e, 1]
@@ -311,11 +330,14 @@ def _fill_ws(P6, V6, x, w, ws):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def contact_forces(x, P6, V6, F6, mp, contact, ws, cload, ccont, troll, aux, write):  # type: ignore[no-untyped-def]
-    """Evaluate the four wheel-roller contacts; add their loads to F6 (wheelsets).
+def contact_forces(x, mp, contact, work, write):  # type: ignore[no-untyped-def]
+    """Evaluate the four wheel-roller contacts; add their loads to work.F6 (wheelsets).
 
-    write: also fill the per-point contact table ccont (output evaluations only).
+    Also sets work.cload, work.troll and aux[A_MY]; write: also fill the per-point contact
+    table work.ccont (output evaluations only).
     """
+    P6, V6, F6, ws = work.P6, work.V6, work.F6, work.ws
+    cload, ccont, troll, aux = work.cload, work.ccont, work.troll, work.aux
     for k in range(4):
         troll[k] = 0.0
     aux[A_MY] = 0.0
@@ -360,9 +382,10 @@ def contact_forces(x, P6, V6, F6, mp, contact, ws, cload, ccont, troll, aux, wri
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def accelerations(x, xd, inp, model, F6, troll, aux):  # type: ignore[no-untyped-def]
+def accelerations(x, xd, inp, model, work):  # type: ignore[no-untyped-def]
     """Mass and constraint phase: state derivative from the generalized forces."""
     mp, mass6, qbody, qgen = model.mp, model.mass6, model.qbody, model.qgen
+    F6, troll, aux = work.F6, work.troll, work.aux
     g = mp[M_G]
     for i in range(N_Q):
         b = qbody[i]
@@ -414,51 +437,32 @@ def accelerations(x, xd, inp, model, F6, troll, aux):  # type: ignore[no-untyped
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def rhs(  # type: ignore[no-untyped-def]
-    x,
-    xd,
-    inp,
-    model,
-    couplings,
-    contact,
-    P6,
-    V6,
-    F6,
-    ws,
-    cload,
-    ccont,
-    troll,
-    aux,
-    ma,
-    mb,
-    tacc,
-    timing,
-    output,
-):
+def rhs(x, xd, inp, model, couplings, contact, work, tacc, timing, output):  # type: ignore[no-untyped-def]
     """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing.
 
     output: evaluation for the frame output: also fills the contact table ccont. It computes
-    all forces (F6, troll, aux), which the first stage of the next frame reuses when the
+    all forces (work.F6, troll, aux), which the first stage of the next frame reuses when the
     friction rows are unchanged (see frame_step's reuse).
     """
     t0 = 0
     if timing:
         t0 = mono_ns()
-    body_kinematics(x, model.pmap, P6, V6)
+    F6 = work.F6
+    body_kinematics(x, model.pmap, work.P6, work.V6)
     for b in range(F6.shape[0]):
         for c in range(6):
             F6[b, c] = 0.0
-    contact_forces(x, P6, V6, F6, model.mp, contact, ws, cload, ccont, troll, aux, output)
+    contact_forces(x, model.mp, contact, work, output)
     if timing:
         t1 = mono_ns()
         tacc[PH_CONTACT] += t1 - t0
         t0 = t1
-    coupling_forces(P6, V6, F6, couplings, ma, mb)
+    coupling_forces(couplings, work)
     if timing:
         t1 = mono_ns()
         tacc[PH_COUPLINGS] += t1 - t0
         t0 = t1
-    accelerations(x, xd, inp, model, F6, troll, aux)
+    accelerations(x, xd, inp, model, work)
     if timing:
         tacc[PH_MASS] += mono_ns() - t0
 
@@ -482,13 +486,14 @@ _JAC_WS = (
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _side_block_acc(w, s, roller_omega, model, contact, ws, cload, ccont, out):  # type: ignore[no-untyped-def]
+def _side_block_acc(w, s, roller_omega, model, contact, work, out):  # type: ignore[no-untyped-def]
     """Contact-only acceleration contributions of wheel k = 2 w + s to the fast block.
 
     out[7 s + 0 .. 7 s + 5]: rows 2..7 (x, y, z, roll, yaw rates and spin); out[7 s + 6]: the
     roller row 8 + s. Zero without contact.
     """
     mp, mass6 = model.mp, model.mass6
+    ws, cload, ccont = work.ws, work.cload, work.ccont
     o = 7 * s
     if mp[M_CONTACT_ON] < 0.5:
         for r in range(7):
@@ -588,7 +593,7 @@ def _y_difference_sign(y, sgn, y_min, dy, step):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def fast_jacobian(x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, c0, c1, acc0, acc1):  # type: ignore[no-untyped-def]
+def fast_jacobian(x, model, contact, work, jac, jsig, c0, c1, acc0, acc1):  # type: ignore[no-untyped-def]
     """Finite-difference Jacobian jac[w] (11 x 11) of the contact-coupled block of wheelset w.
 
     Block order: z, roll, the rates of x, y, z, roll, yaw, spin, roller left, roller right, y.
@@ -602,6 +607,7 @@ def fast_jacobian(x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, c0, c1
     c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
     """
     mp = model.mp
+    P6, V6, ws, cload = work.P6, work.V6, work.ws, work.cload
     r0 = mp[M_R0]
     rr = mp[M_R_ROLLER]
     b0 = mp[M_B0]
@@ -651,7 +657,7 @@ def fast_jacobian(x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, c0, c1
                 ysg = ysg0 if s == 0 else ysg1
                 if j == 10:
                     ws[iw] = orig + ysg * step
-                _side_block_acc(w, s, om, model, contact, ws, cload, ccont, c)
+                _side_block_acc(w, s, om, model, contact, work, c)
                 if j == 10 and ysg < 0.0:
                     # backward difference, stored as its forward mirror image
                     for r in range(7):
@@ -793,12 +799,12 @@ def check_fault(x, model):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _mass_phase(x, xd, inp, model, F6, troll, aux, tacc, timing):  # type: ignore[no-untyped-def]
+def _mass_phase(x, xd, inp, model, work, tacc, timing):  # type: ignore[no-untyped-def]
     """accelerations() with the mass-phase timing of rhs."""
     t0 = 0
     if timing:
         t0 = mono_ns()
-    accelerations(x, xd, inp, model, F6, troll, aux)
+    accelerations(x, xd, inp, model, work)
     if timing:
         tacc[PH_MASS] += mono_ns() - t0
 
@@ -817,16 +823,7 @@ def frame_step(  # type: ignore[no-untyped-def]
     model,
     couplings,
     contact,
-    P6,
-    V6,
-    F6,
-    ws,
-    cload,
-    ccont,
-    troll,
-    aux,
-    ma,
-    mb,
+    work,
     tacc,
     jac,
     jsig,
@@ -867,9 +864,7 @@ def frame_step(  # type: ignore[no-untyped-def]
         tj = 0
         if timing:
             tj = mono_ns()
-        fast_jacobian(
-            x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, acc0, acc1, tmpn, tmpn2
-        )
+        fast_jacobian(x, model, contact, work, jac, jsig, acc0, acc1, tmpn, tmpn2)
         if timing:
             tacc[PH_CONTACT] += mono_ns() - tj
         if method == 0:
@@ -882,39 +877,17 @@ def frame_step(  # type: ignore[no-untyped-def]
     if method == 0:
         for st in range(n_steps):
             if st == 0 and reuse:
-                _mass_phase(x, f1, inp, model, F6, troll, aux, tacc, timing)
+                _mass_phase(x, f1, inp, model, work, tacc, timing)
             else:
-                rhs(
-                    x,
-                    f1,
-                    inp,
-                    model,
-                    couplings,
-                    contact,
-                    P6,
-                    V6,
-                    F6,
-                    ws,
-                    cload,
-                    ccont,
-                    troll,
-                    aux,
-                    ma,
-                    mb,
-                    tacc,
-                    timing,
-                    False,
-                )
+                rhs(x, f1, inp, model, couplings, contact, work, tacc, timing, False)
             # cload holds the loads of x here (from rhs; with reuse from the previous output
             # evaluation, already checked by run_frames): a wheel that landed or lifted off
             # since the Jacobian was taken gets a fresh one before this step's solve
-            if not (st == 0 and (refresh or reuse)) and contact_set_changed(cload, jsig):
+            if not (st == 0 and (refresh or reuse)) and contact_set_changed(work.cload, jsig):
                 tj = 0
                 if timing:
                     tj = mono_ns()
-                fast_jacobian(
-                    x, model, contact, P6, V6, ws, cload, ccont, jac, jsig, acc0, acc1, tmpn, tmpn2
-                )
+                fast_jacobian(x, model, contact, work, jac, jsig, acc0, acc1, tmpn, tmpn2)
                 lu_factor_blocks(jac, model.mp[M_GAMMA] * h, lu, piv)
                 if timing:
                     tacc[PH_CONTACT] += mono_ns() - tj
@@ -923,27 +896,7 @@ def frame_step(  # type: ignore[no-untyped-def]
             solve_blocks(k1, model.fidx, lu, piv, tmpn)
             for i in range(n_state):
                 xs[i] = x[i] + h * k1[i]
-            rhs(
-                xs,
-                f2,
-                inp,
-                model,
-                couplings,
-                contact,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f2, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 k2[i] = f2[i] - 2.0 * k1[i]
             solve_blocks(k2, model.fidx, lu, piv, tmpn)
@@ -954,98 +907,18 @@ def frame_step(  # type: ignore[no-untyped-def]
         hs = h / ns
         for st in range(n_steps * ns):
             if st == 0 and reuse:
-                _mass_phase(x, f1, inp, model, F6, troll, aux, tacc, timing)
+                _mass_phase(x, f1, inp, model, work, tacc, timing)
             else:
-                rhs(
-                    x,
-                    f1,
-                    inp,
-                    model,
-                    couplings,
-                    contact,
-                    P6,
-                    V6,
-                    F6,
-                    ws,
-                    cload,
-                    ccont,
-                    troll,
-                    aux,
-                    ma,
-                    mb,
-                    tacc,
-                    timing,
-                    False,
-                )
+                rhs(x, f1, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 xs[i] = x[i] + 0.5 * hs * f1[i]
-            rhs(
-                xs,
-                f2,
-                inp,
-                model,
-                couplings,
-                contact,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f2, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 xs[i] = x[i] + 0.5 * hs * f2[i]
-            rhs(
-                xs,
-                f3,
-                inp,
-                model,
-                couplings,
-                contact,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f3, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 xs[i] = x[i] + hs * f3[i]
-            rhs(
-                xs,
-                f4,
-                inp,
-                model,
-                couplings,
-                contact,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f4, inp, model, couplings, contact, work, tacc, timing, False)
             c6 = hs / 6.0
             for i in range(n_state):
                 x[i] += c6 * (f1[i] + 2.0 * f2[i] + 2.0 * f3[i] + f4[i])
@@ -1106,16 +979,7 @@ def run_frames(  # type: ignore[no-untyped-def]
     model_fields,
     couplings_fields,
     contact_fields,
-    P6,
-    V6,
-    F6,
-    ws,
-    cload,
-    ccont,
-    troll,
-    aux,
-    ma,
-    mb,
+    work_fields,
     tacc,
     jac,
     jsig,
@@ -1141,12 +1005,14 @@ def run_frames(  # type: ignore[no-untyped-def]
     dimension is >= n_frames, else not written). frame0: index of the first frame (sets the
     Jacobian refresh and timing sample schedule). Returns (frames done, fault code); stops at
     the first fault with x holding the last good state.
-    model_fields, couplings_fields, contact_fields: a ModelData, a Couplings and a Contact, or
-    plain tuples of their fields (the fast way to call from Python, see the array containers).
+    model_fields, couplings_fields, contact_fields, work_fields: a ModelData, a Couplings, a
+    Contact and a Work, or plain tuples of their fields (the fast way to call from Python, see
+    the array containers).
     """
     model = ModelData(*model_fields)
     couplings = Couplings(*couplings_fields)
     contact = Contact(*contact_fields)
+    work = Work(*work_fields)
     n_state = x.shape[0]
     record = rec.shape[0] >= n_frames
     code = check_fault(x, model)
@@ -1163,7 +1029,7 @@ def run_frames(  # type: ignore[no-untyped-def]
         # run(1), whose first frame has no such loads (frame_step's per-step check covers
         # that for the W-method)
         refresh = frame % jac_interval == 0 or (
-            method == 0 and f > 0 and contact_set_changed(cload, jsig)
+            method == 0 and f > 0 and contact_set_changed(work.cload, jsig)
         )
         timing = frame % timing_interval == 0
         # the previous frame's output evaluation holds the forces of x (same friction rows)
@@ -1186,16 +1052,7 @@ def run_frames(  # type: ignore[no-untyped-def]
             model,
             couplings,
             contact,
-            P6,
-            V6,
-            F6,
-            ws,
-            cload,
-            ccont,
-            troll,
-            aux,
-            ma,
-            mb,
+            work,
             tacc,
             jac,
             jsig,
@@ -1222,34 +1079,14 @@ def run_frames(  # type: ignore[no-untyped-def]
             for i in range(n_state):
                 x[i] = xb[i]
             return f, code
-        rhs(
-            x,
-            xd,
-            inp,
-            model,
-            couplings,
-            contact,
-            P6,
-            V6,
-            F6,
-            ws,
-            cload,
-            ccont,
-            troll,
-            aux,
-            ma,
-            mb,
-            tacc,
-            False,
-            True,
-        )
+        rhs(x, xd, inp, model, couplings, contact, work, tacc, False, True)
         if record:
             rec[f, 0] = (frame + 1) * n_steps * h
             for i in range(n_state):
                 rec[f, 1 + i] = x[i]
             for i in range(N_AUX):
-                rec[f, 1 + n_state + i] = aux[i]
-            wheel_summary(ccont, summ)
+                rec[f, 1 + n_state + i] = work.aux[i]
+            wheel_summary(work.ccont, summ)
             c = 1 + n_state + N_AUX
             for k in range(4):
                 for j in range(N_WHEEL_SUMMARY):

@@ -196,7 +196,7 @@ class RigModel:
         z = np.zeros
         self._x = z(N_STATE)
         self._x0 = z(N_STATE)
-        self._w = dict(
+        self._work = kern.Work(
             P6=z((N_BODIES, 6)),
             V6=z((N_BODIES, 6)),
             F6=z((N_BODIES, 6)),
@@ -510,22 +510,12 @@ class RigModel:
 
     # ------------------------------------------------------------------ stepping
     def _kernel_args(self) -> tuple[object, ...]:
-        w = self._w
         s = self._s
         return (
             tuple(self._model_data),
             tuple(self._couplings),
             tuple(self._contact_tables),
-            w["P6"],
-            w["V6"],
-            w["F6"],
-            w["ws"],
-            w["cload"],
-            w["ccont"],
-            w["troll"],
-            w["aux"],
-            w["ma"],
-            w["mb"],
+            tuple(self._work),
             self._tacc,
             self._jac,
             self._jsig,
@@ -591,7 +581,6 @@ class RigModel:
 
     def _eval_output(self, inp: FloatArray) -> None:
         s = self._s
-        a = self._args
         kern.rhs(
             self._x,
             s[12],
@@ -599,7 +588,8 @@ class RigModel:
             self._model_data,
             self._couplings,
             self._contact_tables,
-            *a[3:14],
+            self._work,
+            self._tacc,
             False,
             True,
         )
@@ -674,7 +664,7 @@ class RigModel:
         # One gather from the state and one from the torques; the fields are views of these
         # fresh arrays, so a FrameOutput keeps its numbers when the model moves on.
         xs = self._x[self._out_index]
-        torques = self._w["aux"][self._torque_index]
+        torques = self._work.aux[self._torque_index]
         om_r = xs[0:4]
         surf = om_r * self._R
         sl = surf.tolist()
@@ -694,7 +684,7 @@ class RigModel:
             wheelset_slip=np.array(sv),
             wheelset_lateral=xs[6:8],
             wheelset_yaw=xs[8:10],
-            contacts=self._w["ccont"].reshape(N_CONTACT_SLOTS, N_CONTACT_FIELDS).copy(),
+            contacts=self._work.ccont.reshape(N_CONTACT_SLOTS, N_CONTACT_FIELDS).copy(),
             phase_ns=dict(self._phase_ns),
             healthy=self._healthy,
             fault=self._fault,

@@ -41,17 +41,12 @@ def _flange_state_at_node(m: RigModel, offset: float) -> np.ndarray:
 
 def _block_jacobian(m: RigModel, x: np.ndarray) -> np.ndarray:
     """kernels.fast_jacobian of state x with the model's arrays (friction rows as set)."""
-    w = m._w
     jac = np.zeros((2, kern.N_FAST, kern.N_FAST))
     kern.fast_jacobian(
         x,
         m._model_data,
         m._contact_tables,
-        w["P6"],
-        w["V6"],
-        w["ws"],
-        w["cload"],
-        w["ccont"],
+        m._work,
         jac,
         np.zeros(4),
         np.zeros(kern.N_JBUF),
