@@ -184,6 +184,35 @@ class Work(NamedTuple):
     mb: FloatArray  #: the same on body b, float64[6]
 
 
+class HeldJacobian(NamedTuple):
+    """The contact-block Jacobian held between refreshes and what the integrators derive from it."""
+
+    jac: FloatArray  #: Jacobian of each wheelset's block, float64[2, N_FAST, N_FAST]
+    jsig: FloatArray  #: contact set it was taken in (see fast_jacobian; -1: none), float64[4]
+    lu: FloatArray  #: LU factors of W = I - gamma h J (W-method), float64[2, N_FAST, N_FAST]
+    piv: IntArray  #: their row pivots, int64[2, N_FAST]
+    nsub: IntArray  #: RK4 substeps per step, int64[1]
+
+
+class Scratch(NamedTuple):
+    """Scratch vectors of the integrators and of the frame loop."""
+
+    xs: FloatArray  #: stage state, float64[N_STATE]
+    f1: FloatArray  #: stage derivatives, float64[N_STATE] (f1 - f4)
+    f2: FloatArray
+    f3: FloatArray
+    f4: FloatArray
+    k1: FloatArray  #: W-method stage increments, float64[N_STATE] (k1, k2)
+    k2: FloatArray
+    xd: FloatArray  #: derivative of the output evaluation, float64[N_STATE]
+    xb: FloatArray  #: state at the start of the frame (restored at a fault), float64[N_STATE]
+    blk0: FloatArray  #: block-sized vectors, float64[N_FAST] (blk0, blk1)
+    blk1: FloatArray
+    jbuf0: FloatArray  #: side contributions of fast_jacobian, float64[N_JBUF] (jbuf0, jbuf1)
+    jbuf1: FloatArray
+    summ: FloatArray  #: per-wheel contact summary of a frame, float64[4, N_WHEEL_SUMMARY]
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def body_kinematics(x, pmap, P6, V6):  # type: ignore[no-untyped-def]
     """Scatter the state into per-body 6-vectors of displacement P6 and velocity V6."""
@@ -440,9 +469,9 @@ def accelerations(x, xd, inp, model, work):  # type: ignore[no-untyped-def]
 def rhs(x, xd, inp, model, couplings, contact, work, tacc, timing, output):  # type: ignore[no-untyped-def]
     """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing.
 
-    output: evaluation for the frame output: also fills the contact table ccont. It computes
-    all forces (work.F6, troll, aux), which the first stage of the next frame reuses when the
-    friction rows are unchanged (see frame_step's reuse).
+    output: evaluation for the frame output: also fills the contact table work.ccont. It
+    leaves all forces in work (F6, troll, aux), which the first stage of the next frame reuses
+    when the friction rows are unchanged (see frame_step's reuse).
     """
     t0 = 0
     if timing:
@@ -593,7 +622,7 @@ def _y_difference_sign(y, sgn, y_min, dy, step):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def fast_jacobian(x, model, contact, work, jac, jsig, c0, c1, acc0, acc1):  # type: ignore[no-untyped-def]
+def fast_jacobian(x, model, contact, work, held, scratch):  # type: ignore[no-untyped-def]
     """Finite-difference Jacobian jac[w] (11 x 11) of the contact-coupled block of wheelset w.
 
     Block order: z, roll, the rates of x, y, z, roll, yaw, spin, roller left, roller right, y.
@@ -602,10 +631,12 @@ def fast_jacobian(x, model, contact, work, jac, jsig, c0, c1, acc0, acc1):  # ty
     re-evaluated). The y column is differenced per wheel forwards, or backwards where a
     forward step would leave the wheel's geometry-table cell (see _y_difference_sign). The
     drive and brake contributions to the diagonal are added analytically.
-    jsig: float64[4], overwritten with the contact set the Jacobian was taken in (per wheel 1.0
-    in contact, 0.0 not; see contact_set_changed).
-    c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
+    Writes held.jac and held.jsig, the contact set the Jacobian was taken in (per wheel 1.0 in
+    contact, 0.0 not; see contact_set_changed). Scratch: jbuf0, jbuf1 (the side contributions
+    c0, c1) and blk0, blk1 (the block accelerations acc0, acc1).
     """
+    jac, jsig = held.jac, held.jsig
+    c0, c1, acc0, acc1 = scratch.jbuf0, scratch.jbuf1, scratch.blk0, scratch.blk1
     mp = model.mp
     P6, V6, ws, cload = work.P6, work.V6, work.ws, work.cload
     r0 = mp[M_R0]
@@ -818,43 +849,32 @@ def frame_step(  # type: ignore[no-untyped-def]
     refresh,
     timing,
     reuse,
-    nsub,
     inp,
     model,
     couplings,
     contact,
     work,
+    held,
+    scratch,
     tacc,
-    jac,
-    jsig,
-    lu,
-    piv,
-    tmpn,
-    tmpn2,
-    acc0,
-    acc1,
-    xp,
-    xs,
-    f1,
-    f2,
-    f3,
-    f4,
-    k1,
-    k2,
 ):
     """Advance x in place by one output frame of n_steps steps of size h.
 
     method 0: linearly implicit Heun (ROS2 W-method, real-time variant);
-    method 1: RK4 with nsub[0] substeps per step (full variant).
+    method 1: RK4 with held.nsub[0] substeps per step (full variant).
     refresh: recompute the block Jacobian (and the LU factors / substep count) first.
-    jsig: contact set of the held Jacobian (fast_jacobian). Method 0 also refreshes it before
-    a step whose start state has another contact set (contact_set_changed): a wheel landing
-    within the frame does not wait for the next frame (method 1 keeps the schedule).
-    reuse: F6, troll and aux[A_MY] already hold the contact and coupling forces of x with the
-    current friction rows (the previous frame's output evaluation): the first stage only
-    redoes the input-dependent mass phase (bitwise the same derivative).
+    held.jsig: contact set of the held Jacobian (fast_jacobian). Method 0 also refreshes the
+    Jacobian before a step whose start state has another contact set (contact_set_changed): a
+    wheel landing within the frame does not wait for the next frame (method 1 keeps the
+    schedule).
+    reuse: work.F6, work.troll and work.aux[A_MY] already hold the contact and coupling forces
+    of x with the current friction rows (the previous frame's output evaluation): the first
+    stage only redoes the input-dependent mass phase (bitwise the same derivative).
     Phase times [ns] are added to tacc when timing.
     """
+    jac, jsig, lu, piv, nsub = held.jac, held.jsig, held.lu, held.piv, held.nsub
+    xs, f1, f2, f3, f4 = scratch.xs, scratch.f1, scratch.f2, scratch.f3, scratch.f4
+    k1, k2 = scratch.k1, scratch.k2
     t_frame = 0
     acc_before = 0
     if timing:
@@ -864,13 +884,13 @@ def frame_step(  # type: ignore[no-untyped-def]
         tj = 0
         if timing:
             tj = mono_ns()
-        fast_jacobian(x, model, contact, work, jac, jsig, acc0, acc1, tmpn, tmpn2)
+        fast_jacobian(x, model, contact, work, held, scratch)
         if timing:
             tacc[PH_CONTACT] += mono_ns() - tj
         if method == 0:
             lu_factor_blocks(jac, model.mp[M_GAMMA] * h, lu, piv)
         else:
-            rho = spectral_radius(jac, tmpn, tmpn2)
+            rho = spectral_radius(jac, scratch.blk0, scratch.blk1)
             n = math.ceil(h * rho / model.mp[M_RHO_TARGET])
             nsub[0] = n if n > 1 else 1
     n_state = x.shape[0]
@@ -887,19 +907,19 @@ def frame_step(  # type: ignore[no-untyped-def]
                 tj = 0
                 if timing:
                     tj = mono_ns()
-                fast_jacobian(x, model, contact, work, jac, jsig, acc0, acc1, tmpn, tmpn2)
+                fast_jacobian(x, model, contact, work, held, scratch)
                 lu_factor_blocks(jac, model.mp[M_GAMMA] * h, lu, piv)
                 if timing:
                     tacc[PH_CONTACT] += mono_ns() - tj
             for i in range(n_state):
                 k1[i] = f1[i]
-            solve_blocks(k1, model.fidx, lu, piv, tmpn)
+            solve_blocks(k1, model.fidx, lu, piv, scratch.blk0)
             for i in range(n_state):
                 xs[i] = x[i] + h * k1[i]
             rhs(xs, f2, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 k2[i] = f2[i] - 2.0 * k1[i]
-            solve_blocks(k2, model.fidx, lu, piv, tmpn)
+            solve_blocks(k2, model.fidx, lu, piv, scratch.blk0)
             for i in range(n_state):
                 x[i] += h * (1.5 * k1[i] + 0.5 * k2[i])
     else:
@@ -969,34 +989,16 @@ def run_frames(  # type: ignore[no-untyped-def]
     timing_interval,
     n_steps,
     h,
-    nsub,
     inp_seq,
     wrow_seq,
     rec,
-    summ,
-    xd,
-    xb,
     model_fields,
     couplings_fields,
     contact_fields,
     work_fields,
+    held_fields,
+    scratch_fields,
     tacc,
-    jac,
-    jsig,
-    lu,
-    piv,
-    tmpn,
-    tmpn2,
-    acc0,
-    acc1,
-    xp,
-    xs,
-    f1,
-    f2,
-    f3,
-    f4,
-    k1,
-    k2,
 ):
     """Run n_frames output frames with per-frame inputs; record each frame.
 
@@ -1005,14 +1007,17 @@ def run_frames(  # type: ignore[no-untyped-def]
     dimension is >= n_frames, else not written). frame0: index of the first frame (sets the
     Jacobian refresh and timing sample schedule). Returns (frames done, fault code); stops at
     the first fault with x holding the last good state.
-    model_fields, couplings_fields, contact_fields, work_fields: a ModelData, a Couplings, a
-    Contact and a Work, or plain tuples of their fields (the fast way to call from Python, see
-    the array containers).
+    model_fields, couplings_fields, contact_fields, work_fields, held_fields, scratch_fields: a
+    ModelData, a Couplings, a Contact, a Work, a HeldJacobian and a Scratch, or plain tuples of
+    their fields (the fast way to call from Python, see the array containers).
     """
     model = ModelData(*model_fields)
     couplings = Couplings(*couplings_fields)
     contact = Contact(*contact_fields)
     work = Work(*work_fields)
+    held = HeldJacobian(*held_fields)
+    scratch = Scratch(*scratch_fields)
+    xd, xb = scratch.xd, scratch.xb
     n_state = x.shape[0]
     record = rec.shape[0] >= n_frames
     code = check_fault(x, model)
@@ -1029,7 +1034,7 @@ def run_frames(  # type: ignore[no-untyped-def]
         # run(1), whose first frame has no such loads (frame_step's per-step check covers
         # that for the W-method)
         refresh = frame % jac_interval == 0 or (
-            method == 0 and f > 0 and contact_set_changed(work.cload, jsig)
+            method == 0 and f > 0 and contact_set_changed(work.cload, held.jsig)
         )
         timing = frame % timing_interval == 0
         # the previous frame's output evaluation holds the forces of x (same friction rows)
@@ -1047,29 +1052,14 @@ def run_frames(  # type: ignore[no-untyped-def]
             refresh,
             timing,
             reuse,
-            nsub,
             inp,
             model,
             couplings,
             contact,
             work,
+            held,
+            scratch,
             tacc,
-            jac,
-            jsig,
-            lu,
-            piv,
-            tmpn,
-            tmpn2,
-            acc0,
-            acc1,
-            xp,
-            xs,
-            f1,
-            f2,
-            f3,
-            f4,
-            k1,
-            k2,
         )
         t0 = 0
         if timing:
@@ -1086,11 +1076,11 @@ def run_frames(  # type: ignore[no-untyped-def]
                 rec[f, 1 + i] = x[i]
             for i in range(N_AUX):
                 rec[f, 1 + n_state + i] = work.aux[i]
-            wheel_summary(work.ccont, summ)
+            wheel_summary(work.ccont, scratch.summ)
             c = 1 + n_state + N_AUX
             for k in range(4):
                 for j in range(N_WHEEL_SUMMARY):
-                    rec[f, c + N_WHEEL_SUMMARY * k + j] = summ[k, j]
+                    rec[f, c + N_WHEEL_SUMMARY * k + j] = scratch.summ[k, j]
         if timing:
             tacc[PH_OUTPUT] += mono_ns() - t0
     return n_frames, FAULT_NONE

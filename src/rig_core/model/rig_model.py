@@ -209,15 +209,29 @@ class RigModel:
             mb=z(6),
         )
         self._tacc = np.zeros(kern.N_PHASES, dtype=np.int64)
-        self._jac = z((2, kern.N_FAST, kern.N_FAST))
-        # contact set (per wheel) of the held Jacobian; -1: none taken yet
-        self._jsig = np.full(4, -1.0)
-        self._lu = z((2, kern.N_FAST, kern.N_FAST))
-        self._piv = np.zeros((2, kern.N_FAST), dtype=np.int64)
-        self._nsub = np.ones(1, dtype=np.int64)
-        self._s = [z(kern.N_FAST), z(kern.N_FAST), z(kern.N_JBUF), z(kern.N_JBUF)] + [
-            z(N_STATE) for _ in range(10)
-        ]
+        self._held = kern.HeldJacobian(
+            jac=z((2, kern.N_FAST, kern.N_FAST)),
+            jsig=np.full(4, -1.0),  # no Jacobian taken yet
+            lu=z((2, kern.N_FAST, kern.N_FAST)),
+            piv=np.zeros((2, kern.N_FAST), dtype=np.int64),
+            nsub=np.ones(1, dtype=np.int64),
+        )
+        self._scratch = kern.Scratch(
+            xs=z(N_STATE),
+            f1=z(N_STATE),
+            f2=z(N_STATE),
+            f3=z(N_STATE),
+            f4=z(N_STATE),
+            k1=z(N_STATE),
+            k2=z(N_STATE),
+            xd=z(N_STATE),
+            xb=z(N_STATE),
+            blk0=z(kern.N_FAST),
+            blk1=z(kern.N_FAST),
+            jbuf0=z(kern.N_JBUF),
+            jbuf1=z(kern.N_JBUF),
+            summ=z((4, kern.N_WHEEL_SUMMARY)),
+        )
         self._wrow = np.zeros(4, dtype=np.int64)
         self._contact_tables = kern.Contact(
             geom=cm.geom,
@@ -230,7 +244,6 @@ class RigModel:
         self._inp_buf = z((1, kern.N_INP))
         self._wrow_buf = np.zeros((1, 4), dtype=np.int64)
         self._norec = z((0, len(RECORD_COLUMNS)))
-        self._summ = z((4, kern.N_WHEEL_SUMMARY))
         self._jac_interval = p.i("integration.jacobian_interval")
         self._timing_interval = p.i("integration.timing_sample_interval")
         self._act_idx = -1.0
@@ -245,7 +258,19 @@ class RigModel:
         self._act_base = (
             float(self.initial_state()[int(self._act_idx)]) if self._act_idx >= 0 else 0.0
         )
-        self._args = self._kernel_args()  # the arrays persist: build the tuple once
+        # run_frames takes the containers as plain tuples (see kernels: a namedtuple argument
+        # costs microseconds of dispatch per call); the arrays persist, so build them once
+        self._frame_args = tuple(
+            tuple(c)
+            for c in (
+                self._model_data,
+                self._couplings,
+                self._contact_tables,
+                self._work,
+                self._held,
+                self._scratch,
+            )
+        )
         # state entries a frame reports, gathered in one step: roller speeds (4), wheelset
         # speeds (2), wheelset lateral (2), wheelset yaw (2)
         lateral_yaw = [
@@ -270,14 +295,11 @@ class RigModel:
             self._timing_interval,
             self._n,
             self._h,
-            self._nsub,
             self._inp_buf[:0],
             self._wrow_buf[:0],
             self._norec,
-            self._summ,
-            self._s[12],
-            self._s[13],
-            *self._args,
+            *self._frame_args,
+            self._tacc,
         )
 
     # ------------------------------------------------------------------ properties
@@ -344,12 +366,12 @@ class RigModel:
     @property
     def substeps(self) -> int:
         """Current RK4 substeps per step (full variant; 1 for the real-time variant)."""
-        return int(self._nsub[0])
+        return int(self._held.nsub[0])
 
     @property
     def block_jacobian(self) -> FloatArray:
         """Copy of the held contact-block Jacobian, float64[2, N_FAST, N_FAST] (N_FAST = 11)."""
-        return np.array(self._jac)
+        return np.array(self._held.jac)
 
     @property
     def state(self) -> FloatArray:
@@ -509,36 +531,9 @@ class RigModel:
             )
 
     # ------------------------------------------------------------------ stepping
-    def _kernel_args(self) -> tuple[object, ...]:
-        s = self._s
-        return (
-            tuple(self._model_data),
-            tuple(self._couplings),
-            tuple(self._contact_tables),
-            tuple(self._work),
-            self._tacc,
-            self._jac,
-            self._jsig,
-            self._lu,
-            self._piv,
-            s[0],
-            s[1],
-            s[2],
-            s[3],
-            s[4],
-            s[5],
-            s[6],
-            s[7],
-            s[8],
-            s[9],
-            s[10],
-            s[11],
-        )
-
     def _run(self, inp_seq: FloatArray, wrow_seq: IntArray, rec: FloatArray) -> int:
         """Run len(inp_seq) frames; returns frames done (stops at a fault)."""
         n = inp_seq.shape[0]
-        s = self._s
         ti = self._timing_interval
         # timing samples: frames with index = 0 mod ti among frame .. frame + n - 1
         sampled = (self._frame + n - 1) // ti - (self._frame - 1) // ti > 0
@@ -553,14 +548,11 @@ class RigModel:
             self._timing_interval,
             self._n,
             self._h,
-            self._nsub,
             inp_seq,
             wrow_seq,
             rec,
-            self._summ,
-            s[12],
-            s[13],
-            *self._args,
+            *self._frame_args,
+            self._tacc,
         )
         first = self._frame
         self._frame += int(done)
@@ -580,10 +572,9 @@ class RigModel:
         return int(done)
 
     def _eval_output(self, inp: FloatArray) -> None:
-        s = self._s
         kern.rhs(
             self._x,
-            s[12],
+            self._scratch.xd,
             inp,
             self._model_data,
             self._couplings,

@@ -40,21 +40,11 @@ def _flange_state_at_node(m: RigModel, offset: float) -> np.ndarray:
 
 
 def _block_jacobian(m: RigModel, x: np.ndarray) -> np.ndarray:
-    """kernels.fast_jacobian of state x with the model's arrays (friction rows as set)."""
-    jac = np.zeros((2, kern.N_FAST, kern.N_FAST))
-    kern.fast_jacobian(
-        x,
-        m._model_data,
-        m._contact_tables,
-        m._work,
-        jac,
-        np.zeros(4),
-        np.zeros(kern.N_JBUF),
-        np.zeros(kern.N_JBUF),
-        np.zeros(kern.N_FAST),
-        np.zeros(kern.N_FAST),
-    )
-    return jac
+    """kernels.fast_jacobian of state x with the model's arrays (friction rows as set), into a
+    fresh Jacobian (the model's held one is left alone)."""
+    held = m._held._replace(jac=np.zeros((2, kern.N_FAST, kern.N_FAST)), jsig=np.zeros(4))
+    kern.fast_jacobian(x, m._model_data, m._contact_tables, m._work, held, m._scratch)
+    return held.jac
 
 
 def test_y_difference_sign_keeps_each_wheel_in_its_cell():
