@@ -2,6 +2,12 @@
 
 Everything here works on flat float64 arrays in SI units, allocates nothing and raises
 nothing; :class:`rig_core.model.rig_model.RigModel` builds and validates the arrays once.
+Arrays that always travel together are grouped in six NamedTuples (defined below):
+``ModelData`` (scalar parameters, masses, state index maps), ``Couplings`` (coupling element
+tables), ``Contact`` (contact tables and each wheel's friction set), ``Work`` (work arrays of a
+force evaluation, also holding the frame outputs aux and ccont), ``HeldJacobian`` (the block
+Jacobian kept between refreshes, its LU factors and the RK4 substep count) and ``Scratch``
+(integrator stage vectors and other scratch).
 
 Kinematics (see :mod:`rig_core.model.layout`): each body has a 6-vector of small
 displacements/rotations (x, y, z, roll, pitch, yaw) about its nominal CG position; a point at
@@ -110,10 +116,12 @@ FAULT_ROTATION = 4
 
 
 # --- array containers -------------------------------------------------------------------------
-# Arrays that always travel together are passed as one NamedTuple (numba compiles a namedtuple of
-# arrays into a struct of array views: field access costs nothing at run time). From Python,
-# pass them to run_frames as plain tuples of their fields (``tuple(container)``): the dispatcher
-# types a plain tuple in C, a namedtuple in Python (microseconds per call for some 60 arrays).
+# Inside the compiled code a NamedTuple of arrays is a struct of array descriptors; reading a
+# field is free. At the Python boundary the dispatcher types a plain tuple in C but a namedtuple
+# in Python (measured: 0.13 us more per array), so run_frames, called every frame, takes plain
+# tuples of the fields (``tuple(container)``, in field order) and rebuilds the NamedTuples.
+# Other kernels take the NamedTuples themselves (rhs and fast_jacobian are called from Python
+# only outside the frame loop).
 
 
 class ModelData(NamedTuple):
