@@ -2,6 +2,12 @@
 
 Everything here works on flat float64 arrays in SI units, allocates nothing and raises
 nothing; :class:`rig_core.model.rig_model.RigModel` builds and validates the arrays once.
+Arrays that always travel together are grouped in six NamedTuples (defined below):
+``ModelData`` (scalar parameters, masses, state index maps), ``Couplings`` (coupling element
+tables), ``Contact`` (contact tables and each wheel's friction set), ``Work`` (work arrays of a
+force evaluation, also holding the frame outputs aux and ccont), ``HeldJacobian`` (the block
+Jacobian kept between refreshes, its LU factors and the RK4 substep count) and ``Scratch``
+(integrator stage vectors and other scratch).
 
 Kinematics (see :mod:`rig_core.model.layout`): each body has a 6-vector of small
 displacements/rotations (x, y, z, roll, pitch, yaw) about its nominal CG position; a point at
@@ -39,12 +45,18 @@ Integrators (fixed step h, ``n_steps`` per output frame):
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
+import numpy.typing as npt
 from numba import njit
 
 from rig_core.contact import kernels as ck
 from rig_core.model.clock import mono_ns
 from rig_core.model.layout import DRIVE0, N_Q, ROLLER0, SPIN0, V0
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 # --- scalar model parameters mp[] -------------------------------------------------------------
 M_G = 0  #: gravity [m/s^2]
@@ -101,6 +113,112 @@ FAULT_NAN = 1
 FAULT_PENETRATION = 2
 FAULT_DISPLACEMENT = 3
 FAULT_ROTATION = 4
+
+
+# --- array containers -------------------------------------------------------------------------
+# Inside the compiled code a NamedTuple of arrays is a struct of array descriptors; reading a
+# field is free. At the Python boundary the dispatcher types a plain tuple in C but a namedtuple
+# in Python (measured: 0.13 us more per array), so run_frames, called every frame, takes plain
+# tuples of the fields (``tuple(container)``, in field order) and rebuilds the NamedTuples.
+# Other kernels take the NamedTuples themselves (rhs and fast_jacobian are called from Python
+# only outside the frame loop).
+
+
+class ModelData(NamedTuple):
+    """Constant description of the model: scalar parameters, masses and the state index maps."""
+
+    mp: FloatArray  #: scalar model parameters, float64[N_MP] (indices M_*)
+    mass6: FloatArray  #: generalized mass per body and coordinate, float64[N_BODIES, 6]
+    pmap: IntArray  #: position index in x of body b's coordinate g (-1: none), int64[N_BODIES, 6]
+    qbody: IntArray  #: body of position i, int64[N_Q]
+    qgen: IntArray  #: coordinate (0..5: x, y, z, roll, pitch, yaw) of position i, int64[N_Q]
+    qkind: IntArray  #: 0 for a translation, 1 for a rotation, int64[N_Q]
+    fidx: IntArray  #: state indices of each wheelset's block (see N_FAST), int64[2, N_FAST]
+
+
+class Couplings(NamedTuple):
+    """Coupling element tables (:class:`rig_core.model.couplings.CouplingArrays` without cg and
+    names), one row per element e.
+
+    Each element acts between body ``ab[e, 0]`` (a) and body ``ab[e, 1]`` (b; -1: the rig
+    frame) at the points ``pa[e]`` on a and ``pb[e]`` on b (offsets from the nominal CGs, rig
+    axes) [m].
+    """
+
+    bu_ab: IntArray  #: bushings: bodies, int64[n_bu, 2]
+    bu_pa: FloatArray  #: float64[n_bu, 3]
+    bu_pb: FloatArray  #: float64[n_bu, 3]
+    bu_k: FloatArray  #: stiffness x, y, z, roll, pitch, yaw, float64[n_bu, 6]
+    bu_c: FloatArray  #: damping, float64[n_bu, 6]
+    bu_f0: FloatArray  #: preload force on a, float64[n_bu, 3] [N]
+    bs_ab: IntArray  #: bumpstops: bodies, int64[n_bs, 2]
+    bs_pa: FloatArray  #: float64[n_bs, 3]
+    bs_pb: FloatArray  #: float64[n_bs, 3]
+    bs_axis: IntArray  #: axis 0, 1, 2 (x, y, z), int64[n_bs]
+    bs_gap: FloatArray  #: clearance +-gap, float64[n_bs] [m]
+    bs_k: FloatArray  #: stiffness beyond the gap, float64[n_bs] [N/m]
+    we_ab: IntArray  #: friction wedges: bodies, int64[n_we, 2]
+    we_pa: FloatArray  #: float64[n_we, 3]
+    we_pb: FloatArray  #: float64[n_we, 3]
+    we_prm: FloatArray  #: f_s0, k_s, tan(alpha), mu, v_eps, float64[n_we, 5]
+
+
+class Contact(NamedTuple):
+    """Wheel-roller contact tables (see :class:`rig_core.contact.ContactModel`) and the friction
+    set each wheel uses."""
+
+    geom: FloatArray  #: geometry table of the left wheel, float64[3, N_GEOM, n_y] (read-only)
+    y_min: float  #: first lateral grid node of geom [m]
+    dy: float  #: lateral grid spacing of geom [m]
+    prm_tab: FloatArray  #: packed contact parameters per friction set, float64[n_sets, N_PRM]
+    wrow: IntArray  #: row of prm_tab used by each wheel in the current frame, int64[4]
+
+
+class Work(NamedTuple):
+    """Work arrays of one evaluation of the forces (rhs and fast_jacobian overwrite them).
+
+    After the output evaluation of a frame, aux and ccont hold the frame's outputs.
+    """
+
+    P6: FloatArray  #: displacement 6-vector of each body, float64[N_BODIES, 6]
+    V6: FloatArray  #: velocity 6-vector of each body, float64[N_BODIES, 6]
+    F6: FloatArray  #: generalized force on each body, float64[N_BODIES, 6]
+    ws: FloatArray  #: wheelset kinematics for the contact kernel, float64[ck.N_WS]
+    cload: FloatArray  #: contact load of each wheel on its wheelset, float64[4, ck.N_LOAD]
+    ccont: FloatArray  #: per-point contact table, float64[4, 3 (points per wheel), ck.N_CF]
+    troll: FloatArray  #: contact torque on each roller's spin, float64[4] [N m]
+    aux: FloatArray  #: auxiliary outputs, float64[N_AUX] (indices A_*)
+    ma: FloatArray  #: displacement and velocity of a coupling's point on body a, float64[6]
+    mb: FloatArray  #: the same on body b, float64[6]
+
+
+class HeldJacobian(NamedTuple):
+    """The contact-block Jacobian held between refreshes and what the integrators derive from it."""
+
+    jac: FloatArray  #: Jacobian of each wheelset's block, float64[2, N_FAST, N_FAST]
+    jsig: FloatArray  #: contact set it was taken in (see fast_jacobian; -1: none), float64[4]
+    lu: FloatArray  #: LU factors of W = I - gamma h J (W-method), float64[2, N_FAST, N_FAST]
+    piv: IntArray  #: their row pivots, int64[2, N_FAST]
+    nsub: IntArray  #: RK4 substeps per step, int64[1]
+
+
+class Scratch(NamedTuple):
+    """Scratch vectors of the integrators and of the frame loop."""
+
+    xs: FloatArray  #: stage state, float64[N_STATE]
+    f1: FloatArray  #: stage derivatives, float64[N_STATE] (f1 - f4)
+    f2: FloatArray
+    f3: FloatArray
+    f4: FloatArray
+    k1: FloatArray  #: W-method stage increments, float64[N_STATE] (k1, k2)
+    k2: FloatArray
+    xd: FloatArray  #: derivative of the output evaluation, float64[N_STATE]
+    xb: FloatArray  #: state at the start of the frame (restored at a fault), float64[N_STATE]
+    blk0: FloatArray  #: block-sized vectors, float64[N_FAST] (blk0, blk1)
+    blk1: FloatArray
+    jbuf0: FloatArray  #: side contributions of fast_jacobian, float64[N_JBUF] (jbuf0, jbuf1)
+    jbuf1: FloatArray
+    summ: FloatArray  #: per-wheel contact summary of a frame, float64[4, N_WHEEL_SUMMARY]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -174,43 +292,22 @@ def _apply_at(F6, b, pts, e, fx, fy, fz, sign):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def coupling_forces(  # type: ignore[no-untyped-def]
-    P6,
-    V6,
-    F6,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    ma,
-    mb,
-):
-    """Add the forces of all coupling elements to F6 (ma, mb: float64[6] scratch)."""
-    for e in range(bu_ab.shape[0]):
-        a = bu_ab[e, 0]
-        b = bu_ab[e, 1]
-        _point_disp_vel(P6, V6, a, bu_pa, e, ma)
-        _point_disp_vel(P6, V6, b, bu_pb, e, mb)
-        fx = bu_f0[e, 0] + bu_k[e, 0] * (mb[0] - ma[0]) + bu_c[e, 0] * (mb[3] - ma[3])
-        fy = bu_f0[e, 1] + bu_k[e, 1] * (mb[1] - ma[1]) + bu_c[e, 1] * (mb[4] - ma[4])
-        fz = bu_f0[e, 2] + bu_k[e, 2] * (mb[2] - ma[2]) + bu_c[e, 2] * (mb[5] - ma[5])
-        _apply_at(F6, a, bu_pa, e, fx, fy, fz, 1.0)
-        _apply_at(F6, b, bu_pb, e, fx, fy, fz, -1.0)
+def coupling_forces(cp, work):  # type: ignore[no-untyped-def]
+    """Add the forces of all coupling elements to work.F6 (from work.P6, work.V6)."""
+    P6, V6, F6, ma, mb = work.P6, work.V6, work.F6, work.ma, work.mb
+    for e in range(cp.bu_ab.shape[0]):
+        a = cp.bu_ab[e, 0]
+        b = cp.bu_ab[e, 1]
+        _point_disp_vel(P6, V6, a, cp.bu_pa, e, ma)
+        _point_disp_vel(P6, V6, b, cp.bu_pb, e, mb)
+        fx = cp.bu_f0[e, 0] + cp.bu_k[e, 0] * (mb[0] - ma[0]) + cp.bu_c[e, 0] * (mb[3] - ma[3])
+        fy = cp.bu_f0[e, 1] + cp.bu_k[e, 1] * (mb[1] - ma[1]) + cp.bu_c[e, 1] * (mb[4] - ma[4])
+        fz = cp.bu_f0[e, 2] + cp.bu_k[e, 2] * (mb[2] - ma[2]) + cp.bu_c[e, 2] * (mb[5] - ma[5])
+        _apply_at(F6, a, cp.bu_pa, e, fx, fy, fz, 1.0)
+        _apply_at(F6, b, cp.bu_pb, e, fx, fy, fz, -1.0)
         for g in range(3):
-            kr = bu_k[e, 3 + g]
-            cr = bu_c[e, 3 + g]
+            kr = cp.bu_k[e, 3 + g]
+            cr = cp.bu_c[e, 3 + g]
             if kr != 0.0 or cr != 0.0:
                 th_a = P6[a, 3 + g] if a >= 0 else 0.0
                 th_b = P6[b, 3 + g] if b >= 0 else 0.0
@@ -221,37 +318,37 @@ def coupling_forces(  # type: ignore[no-untyped-def]
                     F6[a, 3 + g] += m
                 if b >= 0:
                     F6[b, 3 + g] -= m
-    for e in range(bs_ab.shape[0]):
-        a = bs_ab[e, 0]
-        b = bs_ab[e, 1]
-        ax = bs_axis[e]
-        d = _point_disp_axis(P6, b, bs_pb, e, ax) - _point_disp_axis(P6, a, bs_pa, e, ax)
-        gap = bs_gap[e]
+    for e in range(cp.bs_ab.shape[0]):
+        a = cp.bs_ab[e, 0]
+        b = cp.bs_ab[e, 1]
+        ax = cp.bs_axis[e]
+        d = _point_disp_axis(P6, b, cp.bs_pb, e, ax) - _point_disp_axis(P6, a, cp.bs_pa, e, ax)
+        gap = cp.bs_gap[e]
         f = 0.0
         if d > gap:
-            f = bs_k[e] * (d - gap)
+            f = cp.bs_k[e] * (d - gap)
         elif d < -gap:
-            f = bs_k[e] * (d + gap)
+            f = cp.bs_k[e] * (d + gap)
         if f != 0.0:
             fx = f if ax == 0 else 0.0
             fy = f if ax == 1 else 0.0
             fz = f if ax == 2 else 0.0
-            _apply_at(F6, a, bs_pa, e, fx, fy, fz, 1.0)
-            _apply_at(F6, b, bs_pb, e, fx, fy, fz, -1.0)
-    for e in range(we_ab.shape[0]):
-        a = we_ab[e, 0]
-        b = we_ab[e, 1]
-        _point_disp_vel(P6, V6, a, we_pa, e, ma)
-        _point_disp_vel(P6, V6, b, we_pb, e, mb)
-        fs = we_prm[e, 0] + we_prm[e, 1] * (mb[2] - ma[2])
+            _apply_at(F6, a, cp.bs_pa, e, fx, fy, fz, 1.0)
+            _apply_at(F6, b, cp.bs_pb, e, fx, fy, fz, -1.0)
+    for e in range(cp.we_ab.shape[0]):
+        a = cp.we_ab[e, 0]
+        b = cp.we_ab[e, 1]
+        _point_disp_vel(P6, V6, a, cp.we_pa, e, ma)
+        _point_disp_vel(P6, V6, b, cp.we_pb, e, mb)
+        fs = cp.we_prm[e, 0] + cp.we_prm[e, 1] * (mb[2] - ma[2])
         fs = max(fs, 0.0)
-        normal = fs / we_prm[e, 2]
+        normal = fs / cp.we_prm[e, 2]
         dvy = mb[4] - ma[4]
         dvz = mb[5] - ma[5]
-        veps = we_prm[e, 4]
-        scale = we_prm[e, 3] * normal / math.sqrt(dvy * dvy + dvz * dvz + veps * veps)
-        _apply_at(F6, a, we_pa, e, 0.0, scale * dvy, fs + scale * dvz, 1.0)
-        _apply_at(F6, b, we_pb, e, 0.0, scale * dvy, fs + scale * dvz, -1.0)
+        veps = cp.we_prm[e, 4]
+        scale = cp.we_prm[e, 3] * normal / math.sqrt(dvy * dvy + dvz * dvz + veps * veps)
+        _apply_at(F6, a, cp.we_pa, e, 0.0, scale * dvy, fs + scale * dvz, 1.0)
+        _apply_at(F6, b, cp.we_pb, e, 0.0, scale * dvy, fs + scale * dvz, -1.0)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -270,13 +367,14 @@ def _fill_ws(P6, V6, x, w, ws):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def contact_forces(  # type: ignore[no-untyped-def]
-    x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux, write
-):
-    """Evaluate the four wheel-roller contacts; add their loads to F6 (wheelsets).
+def contact_forces(x, mp, contact, work, write):  # type: ignore[no-untyped-def]
+    """Evaluate the four wheel-roller contacts; add their loads to work.F6 (wheelsets).
 
-    write: also fill the per-point contact table ccont (output evaluations only).
+    Also sets work.cload, work.troll and aux[A_MY]; write: also fill the per-point contact
+    table work.ccont (output evaluations only).
     """
+    P6, V6, F6, ws = work.P6, work.V6, work.F6, work.ws
+    cload, ccont, troll, aux = work.cload, work.ccont, work.troll, work.aux
     for k in range(4):
         troll[k] = 0.0
     aux[A_MY] = 0.0
@@ -298,14 +396,14 @@ def contact_forces(  # type: ignore[no-untyped-def]
         for s in range(2):
             k = 2 * w + s
             troll[k] = ck.wheel_roller_load(
-                geom,
-                y_min,
-                dy,
+                contact.geom,
+                contact.y_min,
+                contact.dy,
                 s,
                 npts,
                 ws,
                 x[ROLLER0 + k],
-                prm_tab[wrow[k]],
+                contact.prm_tab[contact.wrow[k]],
                 cload[k],
                 ccont[k],
                 write,
@@ -321,8 +419,10 @@ def contact_forces(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux):  # type: ignore[no-untyped-def]
+def accelerations(x, xd, inp, model, work):  # type: ignore[no-untyped-def]
     """Mass and constraint phase: state derivative from the generalized forces."""
+    mp, mass6, qbody, qgen = model.mp, model.mass6, model.qbody, model.qgen
+    F6, troll, aux = work.F6, work.troll, work.aux
     g = mp[M_G]
     for i in range(N_Q):
         b = qbody[i]
@@ -374,98 +474,32 @@ def accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux):  # type: 
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def rhs(  # type: ignore[no-untyped-def]
-    x,
-    xd,
-    inp,
-    mp,
-    mass6,
-    pmap,
-    qbody,
-    qgen,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
-    P6,
-    V6,
-    F6,
-    ws,
-    cload,
-    ccont,
-    troll,
-    aux,
-    ma,
-    mb,
-    tacc,
-    timing,
-    output,
-):
+def rhs(x, xd, inp, model, couplings, contact, work, tacc, timing, output):  # type: ignore[no-untyped-def]
     """State derivative xd = f(x) for inputs inp; phase times added to tacc when timing.
 
-    output: evaluation for the frame output: also fills the contact table ccont. It computes
-    all forces (F6, troll, aux), which the first stage of the next frame reuses when the
-    friction rows are unchanged (see frame_step's reuse).
+    output: evaluation for the frame output: also fills the contact table work.ccont. It
+    leaves all forces in work (F6, troll, aux), which the first stage of the next frame reuses
+    when the friction rows are unchanged (see frame_step's reuse).
     """
     t0 = 0
     if timing:
         t0 = mono_ns()
-    body_kinematics(x, pmap, P6, V6)
+    F6 = work.F6
+    body_kinematics(x, model.pmap, work.P6, work.V6)
     for b in range(F6.shape[0]):
         for c in range(6):
             F6[b, c] = 0.0
-    contact_forces(
-        x, P6, V6, F6, mp, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, troll, aux, output
-    )
+    contact_forces(x, model.mp, contact, work, output)
     if timing:
         t1 = mono_ns()
         tacc[PH_CONTACT] += t1 - t0
         t0 = t1
-    coupling_forces(
-        P6,
-        V6,
-        F6,
-        bu_ab,
-        bu_pa,
-        bu_pb,
-        bu_k,
-        bu_c,
-        bu_f0,
-        bs_ab,
-        bs_pa,
-        bs_pb,
-        bs_axis,
-        bs_gap,
-        bs_k,
-        we_ab,
-        we_pa,
-        we_pb,
-        we_prm,
-        ma,
-        mb,
-    )
+    coupling_forces(couplings, work)
     if timing:
         t1 = mono_ns()
         tacc[PH_COUPLINGS] += t1 - t0
         t0 = t1
-    accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
+    accelerations(x, xd, inp, model, work)
     if timing:
         tacc[PH_MASS] += mono_ns() - t0
 
@@ -489,14 +523,14 @@ _JAC_WS = (
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _side_block_acc(  # type: ignore[no-untyped-def]
-    w, s, roller_omega, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, out
-):
+def _side_block_acc(w, s, roller_omega, model, contact, work, out):  # type: ignore[no-untyped-def]
     """Contact-only acceleration contributions of wheel k = 2 w + s to the fast block.
 
     out[7 s + 0 .. 7 s + 5]: rows 2..7 (x, y, z, roll, yaw rates and spin); out[7 s + 6]: the
     roller row 8 + s. Zero without contact.
     """
+    mp, mass6 = model.mp, model.mass6
+    ws, cload, ccont = work.ws, work.cload, work.ccont
     o = 7 * s
     if mp[M_CONTACT_ON] < 0.5:
         for r in range(7):
@@ -505,14 +539,14 @@ def _side_block_acc(  # type: ignore[no-untyped-def]
     k = 2 * w + s
     b = 4 + w
     tr = ck.wheel_roller_load(
-        geom,
-        y_min,
-        dy,
+        contact.geom,
+        contact.y_min,
+        contact.dy,
         s,
         int(mp[M_N_POINTS]),
         ws,
         roller_omega,
-        prm_tab[wrow[k]],
+        contact.prm_tab[contact.wrow[k]],
         cload[k],
         ccont[k],
         False,
@@ -596,28 +630,7 @@ def _y_difference_sign(y, sgn, y_min, dy, step):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def fast_jacobian(  # type: ignore[no-untyped-def]
-    x,
-    mp,
-    mass6,
-    pmap,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
-    P6,
-    V6,
-    ws,
-    cload,
-    ccont,
-    jac,
-    jsig,
-    c0,
-    c1,
-    acc0,
-    acc1,
-):
+def fast_jacobian(x, model, contact, work, held, scratch):  # type: ignore[no-untyped-def]
     """Finite-difference Jacobian jac[w] (11 x 11) of the contact-coupled block of wheelset w.
 
     Block order: z, roll, the rates of x, y, z, roll, yaw, spin, roller left, roller right, y.
@@ -626,14 +639,18 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
     re-evaluated). The y column is differenced per wheel forwards, or backwards where a
     forward step would leave the wheel's geometry-table cell (see _y_difference_sign). The
     drive and brake contributions to the diagonal are added analytically.
-    jsig: float64[4], overwritten with the contact set the Jacobian was taken in (per wheel 1.0
-    in contact, 0.0 not; see contact_set_changed).
-    c0, c1: float64[N_JBUF] side contributions; acc0, acc1: float64[N_FAST] scratch.
+    Writes held.jac and held.jsig, the contact set the Jacobian was taken in (per wheel 1.0 in
+    contact, 0.0 not; see contact_set_changed). Scratch: jbuf0, jbuf1 (the side contributions
+    c0, c1) and blk0, blk1 (the block accelerations acc0, acc1).
     """
+    jac, jsig = held.jac, held.jsig
+    c0, c1, acc0, acc1 = scratch.jbuf0, scratch.jbuf1, scratch.blk0, scratch.blk1
+    mp = model.mp
+    P6, V6, ws, cload = work.P6, work.V6, work.ws, work.cload
     r0 = mp[M_R0]
     rr = mp[M_R_ROLLER]
     b0 = mp[M_B0]
-    body_kinematics(x, pmap, P6, V6)
+    body_kinematics(x, model.pmap, P6, V6)
     for w in range(2):
         _fill_ws(P6, V6, x, w, ws)
         om_l = x[ROLLER0 + 2 * w]
@@ -642,8 +659,8 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
         vref = max(vref, 1.0)
         dv = 1.0e-6 * vref
         # direction of the y column's difference for the left and the right wheel
-        ysg0 = _y_difference_sign(ws[ck.WS_Y], 1.0, y_min, dy, _POS_STEP)
-        ysg1 = _y_difference_sign(ws[ck.WS_Y], -1.0, y_min, dy, _POS_STEP)
+        ysg0 = _y_difference_sign(ws[ck.WS_Y], 1.0, contact.y_min, contact.dy, _POS_STEP)
+        ysg1 = _y_difference_sign(ws[ck.WS_Y], -1.0, contact.y_min, contact.dy, _POS_STEP)
         # jj = 0: unperturbed evaluation into c0/acc0; jj = j + 1: column j into c1/acc1.
         # One call site of the contact kernel keeps the compiled code (and compile time) small.
         for jj in range(N_FAST + 1):
@@ -679,9 +696,7 @@ def fast_jacobian(  # type: ignore[no-untyped-def]
                 ysg = ysg0 if s == 0 else ysg1
                 if j == 10:
                     ws[iw] = orig + ysg * step
-                _side_block_acc(
-                    w, s, om, mp, mass6, geom, y_min, dy, prm_tab, wrow, ws, cload, ccont, c
-                )
+                _side_block_acc(w, s, om, model, contact, work, c)
                 if j == 10 and ysg < 0.0:
                     # backward difference, stored as its forward mirror image
                     for r in range(7):
@@ -801,8 +816,9 @@ def spectral_radius(jac, vec, tmp):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
-    """Fault code of state x (FAULT_*); qkind[i] = 0 translation, 1 rotation."""
+def check_fault(x, model):  # type: ignore[no-untyped-def]
+    """Fault code of state x (FAULT_*): non-finite, or beyond a fault limit of mp."""
+    mp, qkind, fidx = model.mp, model.qkind, model.fidx
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
             return FAULT_NAN
@@ -822,12 +838,12 @@ def check_fault(x, mp, qkind, fidx):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _mass_phase(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing):  # type: ignore[no-untyped-def]
+def _mass_phase(x, xd, inp, model, work, tacc, timing):  # type: ignore[no-untyped-def]
     """accelerations() with the mass-phase timing of rhs."""
     t0 = 0
     if timing:
         t0 = mono_ns()
-    accelerations(x, xd, inp, mp, mass6, qbody, qgen, F6, troll, aux)
+    accelerations(x, xd, inp, model, work)
     if timing:
         tacc[PH_MASS] += mono_ns() - t0
 
@@ -841,76 +857,32 @@ def frame_step(  # type: ignore[no-untyped-def]
     refresh,
     timing,
     reuse,
-    nsub,
     inp,
-    mp,
-    mass6,
-    pmap,
-    qbody,
-    qgen,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
-    P6,
-    V6,
-    F6,
-    ws,
-    cload,
-    ccont,
-    troll,
-    aux,
-    ma,
-    mb,
+    model,
+    couplings,
+    contact,
+    work,
+    held,
+    scratch,
     tacc,
-    fidx,
-    jac,
-    jsig,
-    lu,
-    piv,
-    tmpn,
-    tmpn2,
-    acc0,
-    acc1,
-    xp,
-    xs,
-    f1,
-    f2,
-    f3,
-    f4,
-    k1,
-    k2,
 ):
     """Advance x in place by one output frame of n_steps steps of size h.
 
     method 0: linearly implicit Heun (ROS2 W-method, real-time variant);
-    method 1: RK4 with nsub[0] substeps per step (full variant).
+    method 1: RK4 with held.nsub[0] substeps per step (full variant).
     refresh: recompute the block Jacobian (and the LU factors / substep count) first.
-    jsig: contact set of the held Jacobian (fast_jacobian). Method 0 also refreshes it before
-    a step whose start state has another contact set (contact_set_changed): a wheel landing
-    within the frame does not wait for the next frame (method 1 keeps the schedule).
-    reuse: F6, troll and aux[A_MY] already hold the contact and coupling forces of x with the
-    current friction rows (the previous frame's output evaluation): the first stage only
-    redoes the input-dependent mass phase (bitwise the same derivative).
+    held.jsig: contact set of the held Jacobian (fast_jacobian). Method 0 also refreshes the
+    Jacobian before a step whose start state has another contact set (contact_set_changed): a
+    wheel landing within the frame does not wait for the next frame (method 1 keeps the
+    schedule).
+    reuse: work.F6, work.troll and work.aux[A_MY] already hold the contact and coupling forces
+    of x with the current friction rows (the previous frame's output evaluation): the first
+    stage only redoes the input-dependent mass phase (bitwise the same derivative).
     Phase times [ns] are added to tacc when timing.
     """
+    jac, jsig, lu, piv, nsub = held.jac, held.jsig, held.lu, held.piv, held.nsub
+    xs, f1, f2, f3, f4 = scratch.xs, scratch.f1, scratch.f2, scratch.f3, scratch.f4
+    k1, k2 = scratch.k1, scratch.k2
     t_frame = 0
     acc_before = 0
     if timing:
@@ -920,170 +892,42 @@ def frame_step(  # type: ignore[no-untyped-def]
         tj = 0
         if timing:
             tj = mono_ns()
-        fast_jacobian(
-            x,
-            mp,
-            mass6,
-            pmap,
-            geom,
-            y_min,
-            dy,
-            prm_tab,
-            wrow,
-            P6,
-            V6,
-            ws,
-            cload,
-            ccont,
-            jac,
-            jsig,
-            acc0,
-            acc1,
-            tmpn,
-            tmpn2,
-        )
+        fast_jacobian(x, model, contact, work, held, scratch)
         if timing:
             tacc[PH_CONTACT] += mono_ns() - tj
         if method == 0:
-            lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
+            lu_factor_blocks(jac, model.mp[M_GAMMA] * h, lu, piv)
         else:
-            rho = spectral_radius(jac, tmpn, tmpn2)
-            n = math.ceil(h * rho / mp[M_RHO_TARGET])
+            rho = spectral_radius(jac, scratch.blk0, scratch.blk1)
+            n = math.ceil(h * rho / model.mp[M_RHO_TARGET])
             nsub[0] = n if n > 1 else 1
     n_state = x.shape[0]
     if method == 0:
         for st in range(n_steps):
             if st == 0 and reuse:
-                _mass_phase(x, f1, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing)
+                _mass_phase(x, f1, inp, model, work, tacc, timing)
             else:
-                rhs(
-                    x,
-                    f1,
-                    inp,
-                    mp,
-                    mass6,
-                    pmap,
-                    qbody,
-                    qgen,
-                    bu_ab,
-                    bu_pa,
-                    bu_pb,
-                    bu_k,
-                    bu_c,
-                    bu_f0,
-                    bs_ab,
-                    bs_pa,
-                    bs_pb,
-                    bs_axis,
-                    bs_gap,
-                    bs_k,
-                    we_ab,
-                    we_pa,
-                    we_pb,
-                    we_prm,
-                    geom,
-                    y_min,
-                    dy,
-                    prm_tab,
-                    wrow,
-                    P6,
-                    V6,
-                    F6,
-                    ws,
-                    cload,
-                    ccont,
-                    troll,
-                    aux,
-                    ma,
-                    mb,
-                    tacc,
-                    timing,
-                    False,
-                )
+                rhs(x, f1, inp, model, couplings, contact, work, tacc, timing, False)
             # cload holds the loads of x here (from rhs; with reuse from the previous output
             # evaluation, already checked by run_frames): a wheel that landed or lifted off
             # since the Jacobian was taken gets a fresh one before this step's solve
-            if not (st == 0 and (refresh or reuse)) and contact_set_changed(cload, jsig):
+            if not (st == 0 and (refresh or reuse)) and contact_set_changed(work.cload, jsig):
                 tj = 0
                 if timing:
                     tj = mono_ns()
-                fast_jacobian(
-                    x,
-                    mp,
-                    mass6,
-                    pmap,
-                    geom,
-                    y_min,
-                    dy,
-                    prm_tab,
-                    wrow,
-                    P6,
-                    V6,
-                    ws,
-                    cload,
-                    ccont,
-                    jac,
-                    jsig,
-                    acc0,
-                    acc1,
-                    tmpn,
-                    tmpn2,
-                )
-                lu_factor_blocks(jac, mp[M_GAMMA] * h, lu, piv)
+                fast_jacobian(x, model, contact, work, held, scratch)
+                lu_factor_blocks(jac, model.mp[M_GAMMA] * h, lu, piv)
                 if timing:
                     tacc[PH_CONTACT] += mono_ns() - tj
             for i in range(n_state):
                 k1[i] = f1[i]
-            solve_blocks(k1, fidx, lu, piv, tmpn)
+            solve_blocks(k1, model.fidx, lu, piv, scratch.blk0)
             for i in range(n_state):
                 xs[i] = x[i] + h * k1[i]
-            rhs(
-                xs,
-                f2,
-                inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f2, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 k2[i] = f2[i] - 2.0 * k1[i]
-            solve_blocks(k2, fidx, lu, piv, tmpn)
+            solve_blocks(k2, model.fidx, lu, piv, scratch.blk0)
             for i in range(n_state):
                 x[i] += h * (1.5 * k1[i] + 0.5 * k2[i])
     else:
@@ -1091,190 +935,18 @@ def frame_step(  # type: ignore[no-untyped-def]
         hs = h / ns
         for st in range(n_steps * ns):
             if st == 0 and reuse:
-                _mass_phase(x, f1, inp, mp, mass6, qbody, qgen, F6, troll, aux, tacc, timing)
+                _mass_phase(x, f1, inp, model, work, tacc, timing)
             else:
-                rhs(
-                    x,
-                    f1,
-                    inp,
-                    mp,
-                    mass6,
-                    pmap,
-                    qbody,
-                    qgen,
-                    bu_ab,
-                    bu_pa,
-                    bu_pb,
-                    bu_k,
-                    bu_c,
-                    bu_f0,
-                    bs_ab,
-                    bs_pa,
-                    bs_pb,
-                    bs_axis,
-                    bs_gap,
-                    bs_k,
-                    we_ab,
-                    we_pa,
-                    we_pb,
-                    we_prm,
-                    geom,
-                    y_min,
-                    dy,
-                    prm_tab,
-                    wrow,
-                    P6,
-                    V6,
-                    F6,
-                    ws,
-                    cload,
-                    ccont,
-                    troll,
-                    aux,
-                    ma,
-                    mb,
-                    tacc,
-                    timing,
-                    False,
-                )
+                rhs(x, f1, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 xs[i] = x[i] + 0.5 * hs * f1[i]
-            rhs(
-                xs,
-                f2,
-                inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f2, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 xs[i] = x[i] + 0.5 * hs * f2[i]
-            rhs(
-                xs,
-                f3,
-                inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f3, inp, model, couplings, contact, work, tacc, timing, False)
             for i in range(n_state):
                 xs[i] = x[i] + hs * f3[i]
-            rhs(
-                xs,
-                f4,
-                inp,
-                mp,
-                mass6,
-                pmap,
-                qbody,
-                qgen,
-                bu_ab,
-                bu_pa,
-                bu_pb,
-                bu_k,
-                bu_c,
-                bu_f0,
-                bs_ab,
-                bs_pa,
-                bs_pb,
-                bs_axis,
-                bs_gap,
-                bs_k,
-                we_ab,
-                we_pa,
-                we_pb,
-                we_prm,
-                geom,
-                y_min,
-                dy,
-                prm_tab,
-                wrow,
-                P6,
-                V6,
-                F6,
-                ws,
-                cload,
-                ccont,
-                troll,
-                aux,
-                ma,
-                mb,
-                tacc,
-                timing,
-                False,
-            )
+            rhs(xs, f4, inp, model, couplings, contact, work, tacc, timing, False)
             c6 = hs / 6.0
             for i in range(n_state):
                 x[i] += c6 * (f1[i] + 2.0 * f2[i] + 2.0 * f3[i] + f4[i])
@@ -1325,68 +997,16 @@ def run_frames(  # type: ignore[no-untyped-def]
     timing_interval,
     n_steps,
     h,
-    nsub,
     inp_seq,
     wrow_seq,
     rec,
-    summ,
-    qkind,
-    xd,
-    xb,
-    mp,
-    mass6,
-    pmap,
-    qbody,
-    qgen,
-    bu_ab,
-    bu_pa,
-    bu_pb,
-    bu_k,
-    bu_c,
-    bu_f0,
-    bs_ab,
-    bs_pa,
-    bs_pb,
-    bs_axis,
-    bs_gap,
-    bs_k,
-    we_ab,
-    we_pa,
-    we_pb,
-    we_prm,
-    geom,
-    y_min,
-    dy,
-    prm_tab,
-    wrow,
-    P6,
-    V6,
-    F6,
-    ws,
-    cload,
-    ccont,
-    troll,
-    aux,
-    ma,
-    mb,
+    model_fields,
+    couplings_fields,
+    contact_fields,
+    work_fields,
+    held_fields,
+    scratch_fields,
     tacc,
-    fidx,
-    jac,
-    jsig,
-    lu,
-    piv,
-    tmpn,
-    tmpn2,
-    acc0,
-    acc1,
-    xp,
-    xs,
-    f1,
-    f2,
-    f3,
-    f4,
-    k1,
-    k2,
 ):
     """Run n_frames output frames with per-frame inputs; record each frame.
 
@@ -1395,16 +1015,26 @@ def run_frames(  # type: ignore[no-untyped-def]
     dimension is >= n_frames, else not written). frame0: index of the first frame (sets the
     Jacobian refresh and timing sample schedule). Returns (frames done, fault code); stops at
     the first fault with x holding the last good state.
+    model_fields, couplings_fields, contact_fields, work_fields, held_fields, scratch_fields: a
+    ModelData, a Couplings, a Contact, a Work, a HeldJacobian and a Scratch, or plain tuples of
+    their fields (the fast way to call from Python, see the array containers).
     """
+    model = ModelData(*model_fields)
+    couplings = Couplings(*couplings_fields)
+    contact = Contact(*contact_fields)
+    work = Work(*work_fields)
+    held = HeldJacobian(*held_fields)
+    scratch = Scratch(*scratch_fields)
+    xd, xb = scratch.xd, scratch.xb
     n_state = x.shape[0]
     record = rec.shape[0] >= n_frames
-    code = check_fault(x, mp, qkind, fidx)
+    code = check_fault(x, model)
     if code != FAULT_NONE:
         return 0, code
     for f in range(n_frames):
         frame = frame0 + f
         for k in range(4):
-            wrow[k] = wrow_seq[f, k]
+            contact.wrow[k] = wrow_seq[f, k]
         inp = inp_seq[f]
         # scheduled refresh, or (W-method only) a wheel landed / lifted off during the previous
         # frame: its output evaluation left the loads of x in cload. RK4 takes only its substep
@@ -1412,7 +1042,7 @@ def run_frames(  # type: ignore[no-untyped-def]
         # run(1), whose first frame has no such loads (frame_step's per-step check covers
         # that for the W-method)
         refresh = frame % jac_interval == 0 or (
-            method == 0 and f > 0 and contact_set_changed(cload, jsig)
+            method == 0 and f > 0 and contact_set_changed(work.cload, held.jsig)
         )
         timing = frame % timing_interval == 0
         # the previous frame's output evaluation holds the forces of x (same friction rows)
@@ -1430,126 +1060,35 @@ def run_frames(  # type: ignore[no-untyped-def]
             refresh,
             timing,
             reuse,
-            nsub,
             inp,
-            mp,
-            mass6,
-            pmap,
-            qbody,
-            qgen,
-            bu_ab,
-            bu_pa,
-            bu_pb,
-            bu_k,
-            bu_c,
-            bu_f0,
-            bs_ab,
-            bs_pa,
-            bs_pb,
-            bs_axis,
-            bs_gap,
-            bs_k,
-            we_ab,
-            we_pa,
-            we_pb,
-            we_prm,
-            geom,
-            y_min,
-            dy,
-            prm_tab,
-            wrow,
-            P6,
-            V6,
-            F6,
-            ws,
-            cload,
-            ccont,
-            troll,
-            aux,
-            ma,
-            mb,
+            model,
+            couplings,
+            contact,
+            work,
+            held,
+            scratch,
             tacc,
-            fidx,
-            jac,
-            jsig,
-            lu,
-            piv,
-            tmpn,
-            tmpn2,
-            acc0,
-            acc1,
-            xp,
-            xs,
-            f1,
-            f2,
-            f3,
-            f4,
-            k1,
-            k2,
         )
         t0 = 0
         if timing:
             t0 = mono_ns()
-        code = check_fault(x, mp, qkind, fidx)
+        code = check_fault(x, model)
         if code != FAULT_NONE:
             for i in range(n_state):
                 x[i] = xb[i]
             return f, code
-        rhs(
-            x,
-            xd,
-            inp,
-            mp,
-            mass6,
-            pmap,
-            qbody,
-            qgen,
-            bu_ab,
-            bu_pa,
-            bu_pb,
-            bu_k,
-            bu_c,
-            bu_f0,
-            bs_ab,
-            bs_pa,
-            bs_pb,
-            bs_axis,
-            bs_gap,
-            bs_k,
-            we_ab,
-            we_pa,
-            we_pb,
-            we_prm,
-            geom,
-            y_min,
-            dy,
-            prm_tab,
-            wrow,
-            P6,
-            V6,
-            F6,
-            ws,
-            cload,
-            ccont,
-            troll,
-            aux,
-            ma,
-            mb,
-            tacc,
-            False,
-            True,
-        )
+        rhs(x, xd, inp, model, couplings, contact, work, tacc, False, True)
         if record:
             rec[f, 0] = (frame + 1) * n_steps * h
             for i in range(n_state):
                 rec[f, 1 + i] = x[i]
             for i in range(N_AUX):
-                rec[f, 1 + n_state + i] = aux[i]
-            wheel_summary(ccont, summ)
+                rec[f, 1 + n_state + i] = work.aux[i]
+            wheel_summary(work.ccont, scratch.summ)
             c = 1 + n_state + N_AUX
             for k in range(4):
                 for j in range(N_WHEEL_SUMMARY):
-                    rec[f, c + N_WHEEL_SUMMARY * k + j] = summ[k, j]
+                    rec[f, c + N_WHEEL_SUMMARY * k + j] = scratch.summ[k, j]
         if timing:
             tacc[PH_OUTPUT] += mono_ns() - t0
     return n_frames, FAULT_NONE

@@ -139,6 +139,7 @@ class RigModel:
             wet_row=cm.friction_set_index(p.s("contact.wet_set")),
         )
         self._cp = couplings if couplings is not None else build_couplings(p, variant)
+        self._couplings = kern.Couplings(*(getattr(self._cp, f) for f in kern.Couplings._fields))
         self._r0 = float(cm.config.wheel_radius)
         self._R = float(cm.config.roller_radius)
         self._b0 = float(cm.config.contact_half_distance)
@@ -163,18 +164,15 @@ class RigModel:
         mp[kern.M_N_POINTS] = float(cm.n_points)
         mp[kern.M_RHO_TARGET] = 2.5  # RK4 real-axis stability limit is 2.785
         mp[kern.M_DRIVE_ON] = 1.0 if drive_enabled else 0.0
-        self._mp = mp
-        self._mass6 = mass_matrix(p)
-        self._pmap = position_map()
+        pmap = position_map()
         qb = np.zeros(N_Q, dtype=np.int64)
         qg = np.zeros(N_Q, dtype=np.int64)
         qk = np.zeros(N_Q, dtype=np.int64)
         for b in range(N_BODIES):
             for g in range(6):
-                i = self._pmap[b, g]
+                i = pmap[b, g]
                 if i >= 0:
                     qb[i], qg[i], qk[i] = b, g, 1 if g >= 3 else 0
-        self._qbody, self._qgen, self._qkind = qb, qg, qk
         fidx = np.zeros((2, kern.N_FAST), dtype=np.int64)
         for w, body in enumerate(("wheelset_front", "wheelset_rear")):
             fidx[w] = [
@@ -190,13 +188,15 @@ class RigModel:
                 ROLLER0 + 2 * w + 1,
                 STATE_INDEX[f"{body}.y"],
             ]
-        self._fidx = fidx
+        self._model_data = kern.ModelData(
+            mp=mp, mass6=mass_matrix(p), pmap=pmap, qbody=qb, qgen=qg, qkind=qk, fidx=fidx
+        )
 
         # work arrays (allocated once)
         z = np.zeros
         self._x = z(N_STATE)
         self._x0 = z(N_STATE)
-        self._w = dict(
+        self._work = kern.Work(
             P6=z((N_BODIES, 6)),
             V6=z((N_BODIES, 6)),
             F6=z((N_BODIES, 6)),
@@ -209,21 +209,41 @@ class RigModel:
             mb=z(6),
         )
         self._tacc = np.zeros(kern.N_PHASES, dtype=np.int64)
-        self._jac = z((2, kern.N_FAST, kern.N_FAST))
-        # contact set (per wheel) of the held Jacobian; -1: none taken yet
-        self._jsig = np.full(4, -1.0)
-        self._lu = z((2, kern.N_FAST, kern.N_FAST))
-        self._piv = np.zeros((2, kern.N_FAST), dtype=np.int64)
-        self._nsub = np.ones(1, dtype=np.int64)
-        self._s = [z(kern.N_FAST), z(kern.N_FAST), z(kern.N_JBUF), z(kern.N_JBUF)] + [
-            z(N_STATE) for _ in range(10)
-        ]
+        self._held = kern.HeldJacobian(
+            jac=z((2, kern.N_FAST, kern.N_FAST)),
+            jsig=np.full(4, -1.0),  # no Jacobian taken yet
+            lu=z((2, kern.N_FAST, kern.N_FAST)),
+            piv=np.zeros((2, kern.N_FAST), dtype=np.int64),
+            nsub=np.ones(1, dtype=np.int64),
+        )
+        self._scratch = kern.Scratch(
+            xs=z(N_STATE),
+            f1=z(N_STATE),
+            f2=z(N_STATE),
+            f3=z(N_STATE),
+            f4=z(N_STATE),
+            k1=z(N_STATE),
+            k2=z(N_STATE),
+            xd=z(N_STATE),
+            xb=z(N_STATE),
+            blk0=z(kern.N_FAST),
+            blk1=z(kern.N_FAST),
+            jbuf0=z(kern.N_JBUF),
+            jbuf1=z(kern.N_JBUF),
+            summ=z((4, kern.N_WHEEL_SUMMARY)),
+        )
         self._wrow = np.zeros(4, dtype=np.int64)
+        self._contact_tables = kern.Contact(
+            geom=cm.geom,
+            y_min=cm.y_min,
+            dy=cm.dy,
+            prm_tab=self._contact.prm_tab,
+            wrow=self._wrow,
+        )
         self._custom_rows = np.full(4, self._contact.dry_row, dtype=np.int64)
         self._inp_buf = z((1, kern.N_INP))
         self._wrow_buf = np.zeros((1, 4), dtype=np.int64)
         self._norec = z((0, len(RECORD_COLUMNS)))
-        self._summ = z((4, kern.N_WHEEL_SUMMARY))
         self._jac_interval = p.i("integration.jacobian_interval")
         self._timing_interval = p.i("integration.timing_sample_interval")
         self._act_idx = -1.0
@@ -238,7 +258,19 @@ class RigModel:
         self._act_base = (
             float(self.initial_state()[int(self._act_idx)]) if self._act_idx >= 0 else 0.0
         )
-        self._args = self._kernel_args()  # the arrays persist: build the tuple once
+        # run_frames takes the containers as plain tuples (see kernels: a namedtuple argument
+        # costs microseconds of dispatch per call); the arrays persist, so build them once
+        self._frame_args = tuple(
+            tuple(c)
+            for c in (
+                self._model_data,
+                self._couplings,
+                self._contact_tables,
+                self._work,
+                self._held,
+                self._scratch,
+            )
+        )
         # state entries a frame reports, gathered in one step: roller speeds (4), wheelset
         # speeds (2), wheelset lateral (2), wheelset yaw (2)
         lateral_yaw = [
@@ -263,15 +295,11 @@ class RigModel:
             self._timing_interval,
             self._n,
             self._h,
-            self._nsub,
             self._inp_buf[:0],
             self._wrow_buf[:0],
             self._norec,
-            self._summ,
-            self._qkind,
-            self._s[12],
-            self._s[13],
-            *self._args,
+            *self._frame_args,
+            self._tacc,
         )
 
     # ------------------------------------------------------------------ properties
@@ -338,12 +366,12 @@ class RigModel:
     @property
     def substeps(self) -> int:
         """Current RK4 substeps per step (full variant; 1 for the real-time variant)."""
-        return int(self._nsub[0])
+        return int(self._held.nsub[0])
 
     @property
     def block_jacobian(self) -> FloatArray:
         """Copy of the held contact-block Jacobian, float64[2, N_FAST, N_FAST] (N_FAST = 11)."""
-        return np.array(self._jac)
+        return np.array(self._held.jac)
 
     @property
     def state(self) -> FloatArray:
@@ -503,72 +531,9 @@ class RigModel:
             )
 
     # ------------------------------------------------------------------ stepping
-    def _kernel_args(self) -> tuple[object, ...]:
-        cp = self._cp
-        w = self._w
-        cm = self._contact.model
-        s = self._s
-        return (
-            self._mp,
-            self._mass6,
-            self._pmap,
-            self._qbody,
-            self._qgen,
-            cp.bu_ab,
-            cp.bu_pa,
-            cp.bu_pb,
-            cp.bu_k,
-            cp.bu_c,
-            cp.bu_f0,
-            cp.bs_ab,
-            cp.bs_pa,
-            cp.bs_pb,
-            cp.bs_axis,
-            cp.bs_gap,
-            cp.bs_k,
-            cp.we_ab,
-            cp.we_pa,
-            cp.we_pb,
-            cp.we_prm,
-            cm.geom,
-            cm.y_min,
-            cm.dy,
-            self._contact.prm_tab,
-            self._wrow,
-            w["P6"],
-            w["V6"],
-            w["F6"],
-            w["ws"],
-            w["cload"],
-            w["ccont"],
-            w["troll"],
-            w["aux"],
-            w["ma"],
-            w["mb"],
-            self._tacc,
-            self._fidx,
-            self._jac,
-            self._jsig,
-            self._lu,
-            self._piv,
-            s[0],
-            s[1],
-            s[2],
-            s[3],
-            s[4],
-            s[5],
-            s[6],
-            s[7],
-            s[8],
-            s[9],
-            s[10],
-            s[11],
-        )
-
     def _run(self, inp_seq: FloatArray, wrow_seq: IntArray, rec: FloatArray) -> int:
         """Run len(inp_seq) frames; returns frames done (stops at a fault)."""
         n = inp_seq.shape[0]
-        s = self._s
         ti = self._timing_interval
         # timing samples: frames with index = 0 mod ti among frame .. frame + n - 1
         sampled = (self._frame + n - 1) // ti - (self._frame - 1) // ti > 0
@@ -583,15 +548,11 @@ class RigModel:
             self._timing_interval,
             self._n,
             self._h,
-            self._nsub,
             inp_seq,
             wrow_seq,
             rec,
-            self._summ,
-            self._qkind,
-            s[12],
-            s[13],
-            *self._args,
+            *self._frame_args,
+            self._tacc,
         )
         first = self._frame
         self._frame += int(done)
@@ -611,8 +572,18 @@ class RigModel:
         return int(done)
 
     def _eval_output(self, inp: FloatArray) -> None:
-        s = self._s
-        kern.rhs(self._x, s[12], inp, *self._args[:37], False, True)
+        kern.rhs(
+            self._x,
+            self._scratch.xd,
+            inp,
+            self._model_data,
+            self._couplings,
+            self._contact_tables,
+            self._work,
+            self._tacc,
+            False,
+            True,
+        )
 
     def advance(self, n_frames: int, inputs: PlantInputs) -> FrameOutput:
         """Advance n_frames output frames with ``inputs`` held; report the last frame.
@@ -684,7 +655,7 @@ class RigModel:
         # One gather from the state and one from the torques; the fields are views of these
         # fresh arrays, so a FrameOutput keeps its numbers when the model moves on.
         xs = self._x[self._out_index]
-        torques = self._w["aux"][self._torque_index]
+        torques = self._work.aux[self._torque_index]
         om_r = xs[0:4]
         surf = om_r * self._R
         sl = surf.tolist()
@@ -704,7 +675,7 @@ class RigModel:
             wheelset_slip=np.array(sv),
             wheelset_lateral=xs[6:8],
             wheelset_yaw=xs[8:10],
-            contacts=self._w["ccont"].reshape(N_CONTACT_SLOTS, N_CONTACT_FIELDS).copy(),
+            contacts=self._work.ccont.reshape(N_CONTACT_SLOTS, N_CONTACT_FIELDS).copy(),
             phase_ns=dict(self._phase_ns),
             healthy=self._healthy,
             fault=self._fault,

@@ -40,33 +40,11 @@ def _flange_state_at_node(m: RigModel, offset: float) -> np.ndarray:
 
 
 def _block_jacobian(m: RigModel, x: np.ndarray) -> np.ndarray:
-    """kernels.fast_jacobian of state x with the model's arrays (friction rows as set)."""
-    cm = m._contact.model
-    w = m._w
-    jac = np.zeros((2, kern.N_FAST, kern.N_FAST))
-    kern.fast_jacobian(
-        x,
-        m._mp,
-        m._mass6,
-        m._pmap,
-        cm.geom,
-        cm.y_min,
-        cm.dy,
-        m._contact.prm_tab,
-        m._wrow,
-        w["P6"],
-        w["V6"],
-        w["ws"],
-        w["cload"],
-        w["ccont"],
-        jac,
-        np.zeros(4),
-        np.zeros(kern.N_JBUF),
-        np.zeros(kern.N_JBUF),
-        np.zeros(kern.N_FAST),
-        np.zeros(kern.N_FAST),
-    )
-    return jac
+    """kernels.fast_jacobian of state x with the model's arrays (friction rows as set), into a
+    fresh Jacobian (the model's held one is left alone)."""
+    held = m._held._replace(jac=np.zeros((2, kern.N_FAST, kern.N_FAST)), jsig=np.zeros(4))
+    kern.fast_jacobian(x, m._model_data, m._contact_tables, m._work, held, m._scratch)
+    return held.jac
 
 
 def test_y_difference_sign_keeps_each_wheel_in_its_cell():
@@ -99,7 +77,7 @@ def test_block_jacobian_at_a_table_node_on_the_flange():
     def acc(dy_: float) -> np.ndarray:
         ws = ws0.copy()
         ws[ck.WS_Y] += dy_
-        return _block_acc(cm, prm_rows, m._mass6, m._mp, ws, om_l, om_r, 0)
+        return _block_acc(cm, prm_rows, m._model_data.mass6, m._model_data.mp, ws, om_l, om_r, 0)
 
     acc0 = acc(0.0)
     assert acc0[4] > 50.0  # the left wheel's flange load lifts the wheelset (m/s^2)
@@ -109,7 +87,7 @@ def test_block_jacobian_at_a_table_node_on_the_flange():
     assert np.max(np.abs(fwd - back)) > 10.0 * np.max(np.abs(back))
     # the right wheel is in the air (no contribution): the column is the backward one
     assert np.max(np.abs(jac[:, _Y_COL] - back)) <= 1e-6 * np.max(np.abs(back))
-    gamma_h = m._mp[kern.M_GAMMA] * m.step_size
+    gamma_h = m._model_data.mp[kern.M_GAMMA] * m.step_size
     lam = np.linalg.eigvals(jac)
     assert gamma_h * lam.real.max() < 0.2, lam
     # with the forward column, the defect: a real eigenvalue beyond the pole 1 / (gamma h)
