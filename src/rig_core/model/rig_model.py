@@ -286,21 +286,7 @@ class RigModel:
         self.reset()
         # load (or compile) the frame kernel now, not in the first advance/run: a zero-frame
         # call returns after the fault check and changes nothing
-        kern.run_frames(
-            self._method,
-            self._x,
-            0,
-            self._frame,
-            self._jac_interval,
-            self._timing_interval,
-            self._n,
-            self._h,
-            self._inp_buf[:0],
-            self._wrow_buf[:0],
-            self._norec,
-            *self._frame_args,
-            self._tacc,
-        )
+        self._run_kernel(self._inp_buf[:0], self._wrow_buf[:0], self._norec)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -531,18 +517,14 @@ class RigModel:
             )
 
     # ------------------------------------------------------------------ stepping
-    def _run(self, inp_seq: FloatArray, wrow_seq: IntArray, rec: FloatArray) -> int:
-        """Run len(inp_seq) frames; returns frames done (stops at a fault)."""
-        n = inp_seq.shape[0]
-        ti = self._timing_interval
-        # timing samples: frames with index = 0 mod ti among frame .. frame + n - 1
-        sampled = (self._frame + n - 1) // ti - (self._frame - 1) // ti > 0
-        if sampled:
-            self._tacc[:] = 0
+    def _run_kernel(
+        self, inp_seq: FloatArray, wrow_seq: IntArray, rec: FloatArray
+    ) -> tuple[int, int]:
+        """kern.run_frames over len(inp_seq) frames from the current frame: (done, fault code)."""
         done, code = kern.run_frames(
             self._method,
             self._x,
-            n,
+            inp_seq.shape[0],
             self._frame,
             self._jac_interval,
             self._timing_interval,
@@ -554,8 +536,19 @@ class RigModel:
             *self._frame_args,
             self._tacc,
         )
+        return int(done), int(code)
+
+    def _run(self, inp_seq: FloatArray, wrow_seq: IntArray, rec: FloatArray) -> int:
+        """Run len(inp_seq) frames; returns frames done (stops at a fault)."""
+        n = inp_seq.shape[0]
+        ti = self._timing_interval
+        # timing samples: frames with index = 0 mod ti among frame .. frame + n - 1
+        sampled = (self._frame + n - 1) // ti - (self._frame - 1) // ti > 0
+        if sampled:
+            self._tacc[:] = 0
+        done, code = self._run_kernel(inp_seq, wrow_seq, rec)
         first = self._frame
-        self._frame += int(done)
+        self._frame += done
         if sampled and done > 0:
             n_samples = (self._frame - 1) // ti - (first - 1) // ti
             if n_samples > 0:
@@ -569,7 +562,7 @@ class RigModel:
                 f"{(self._frame + 1) * self.frame_period:.3f} s (frame {self._frame + 1});"
                 " integration stopped"
             )
-        return int(done)
+        return done
 
     def _eval_output(self, inp: FloatArray) -> None:
         kern.rhs(
