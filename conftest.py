@@ -31,6 +31,10 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     os.environ["PYTHONUNBUFFERED"] = "1"
+    # The nodes under test choose the project's Fast DDS profile themselves, as with ros2 run
+    # (rig_tools.dds_profile): a profile file set in the developer's shell would change that.
+    for name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+        os.environ.pop(name, None)
     # pytest's importlib mode names a test file rig_tools/test/test_x.py "rig_tools.test.test_x"
     # and would invent an empty "rig_tools" parent; importing the installed packages first
     # makes the real ones the parents.

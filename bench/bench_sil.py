@@ -36,6 +36,8 @@ Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--war
                                 [--observers one-process|separate]
                                 [--spin-margin s]  (rig_sim spin_margin: busy-wait before
                                 each frame) [--floor-duration 10]
+                                [--dds-profile project|fastdds-defaults]  (A/B of the
+                                middleware settings, docs/rig_sim.md "Acknowledgements")
 Runs in its own ROS domain with localhost-only discovery.
 """
 
@@ -349,6 +351,13 @@ def _floor_figures(floor: dict[str, Any], spin_margin: float) -> dict[str, Any]:
     }
 
 
+# --dds-profile fastdds-defaults: a valid profile file with no profile in it.
+EMPTY_DDS_PROFILE = (
+    '<?xml version="1.0" encoding="UTF-8" ?>\n'
+    '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles/></dds>\n'
+)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="measured window [s]")
@@ -375,6 +384,11 @@ def main(argv: list[str] | None = None) -> int:
         f"wait_spin [s] (default {LOCKSTEP_SPIN_S:g}; 0: no extra run)",
     )
     parser.add_argument(
+        "--dds-profile", choices=("project", "fastdds-defaults"), default="project",
+        help="the nodes' Fast DDS profile: the project's (rig_tools/config/fastdds_profiles.xml)"
+        " or Fast DDS's own defaults (an empty profile file), for A/B runs",
+    )
+    parser.add_argument(
         "--floor-duration",
         type=float,
         default=10.0,
@@ -383,16 +397,23 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from rig_testing.domain import lease_domain_id
+    from rig_tools.dds_profile import PROFILE_VARIABLES
 
     lease = lease_domain_id()
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(lease.domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
+    for name in PROFILE_VARIABLES:  # the nodes pick the project's profile themselves
+        env.pop(name, None)
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     try:
         with tempfile.TemporaryDirectory(prefix="bench_sil_") as tmp:
             run_dir = Path(tmp)
+            if args.dds_profile == "fastdds-defaults":
+                empty = run_dir / "empty_profiles.xml"
+                empty.write_text(EMPTY_DDS_PROFILE)
+                env[PROFILE_VARIABLES[0]] = str(empty)
             floor = floor_phase(args)
             print(f"empty-loop floor: {json.dumps(floor)}", flush=True)
             rt = realtime_phase(args, env, run_dir)
@@ -415,6 +436,7 @@ def main(argv: list[str] | None = None) -> int:
         "realtime_priority": args.realtime_priority,
         "spin_margin_ms": args.spin_margin * 1e3,
         "scheduling": {"rig_sim": sim.get("scheduling", "n/a")},
+        "dds_profile": sim.get("dds_profile", "n/a"),
         "frame_rate_hz": 1000,
         "window_s": rt["window_s"],
         "controller": rt["controller"],

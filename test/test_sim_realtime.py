@@ -76,6 +76,12 @@ def test_realtime_streams_physics_bad_commands_and_watchdog(processes: Any, ros:
     n0 = len(probe.state)
     ros.spin_until(lambda: len(probe.state) - n0 >= 1500, 15.0)
 
+    # The node chose the project's Fast DDS profile itself, and Fast DDS took it without error.
+    dds_profile = _values(probe)["dds_profile"]
+    assert dds_profile.startswith("project: ") and dds_profile.endswith(
+        "share/rig_tools/config/fastdds_profiles.xml"
+    ), dds_profile
+    assert "XMLPARSER" not in sim.output()
     scheduling = _values(probe)["scheduling"]
     assert re.fullmatch(r"SCHED_FIFO 10 \(\+\d+ I/O threads at 9\)", scheduling) or (
         scheduling.startswith("normal (SCHED_FIFO 10 refused")

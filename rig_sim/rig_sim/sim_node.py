@@ -39,6 +39,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rig_tools.cdr import LayoutReader
+from rig_tools.dds_profile import use_project_profile
 from rig_tools.raw_io import RawIo, system_to_steady_offset_ns
 from rig_tools.realtime import raise_other_threads, request_fifo
 from rosgraph_msgs.msg import Clock
@@ -90,6 +91,7 @@ class RigSimNode(Node):
         scenario_names: tuple[str, ...] | None = None,
         context: Any = None,
         parameter_overrides: list[Any] | None = None,
+        dds_profile: str = "not reported (node built outside rig_sim_node)",
     ) -> None:
         """Args:
         model_factory: builds ``(model, scenario)`` from the configuration (tests inject a
@@ -97,6 +99,8 @@ class RigSimNode(Node):
         scenario_names: allowed scenario names with a ``model_factory``.
         context: rclpy context (None: the default one).
         parameter_overrides: ``rclpy.parameter.Parameter`` values (tests).
+        dds_profile: the Fast DDS profile the process uses (rig_tools.dds_profile), for the
+            status.
         """
         super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides)
         self._model_factory = model_factory
@@ -106,6 +110,7 @@ class RigSimNode(Node):
         self.finished = threading.Event()
         self._thread: threading.Thread | None = None
         self._diag_lock = threading.Lock()
+        self.dds_profile = dds_profile
 
     # ---------------------------------------------------------------------------------------
     # configure / activate / deactivate
@@ -412,6 +417,7 @@ class RigSimNode(Node):
                 "recoveries": self.arbiter.recoveries,
                 "commands_dropped": self.mailbox.dropped,
                 "scheduling": self.scheduling,
+                "dds_profile": self.dds_profile,
                 "lockstep_timeouts": self.lockstep_timeouts,
                 "late_frames": self.late_frames,
                 "statistics_frames": self.stat_frames,
@@ -724,6 +730,7 @@ def _default_friction_sets(model: Any) -> dict[int, str]:
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``rig_sim_node``: configure, activate, run until SIGINT/SIGTERM."""
+    dds_profile = use_project_profile()  # before rclpy.init: Fast DDS reads it at start-up
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
 
@@ -740,7 +747,8 @@ def main(args: list[str] | None = None) -> int:
     spin_thread: threading.Thread | None = None
     code = 0
     try:
-        node = RigSimNode()
+        node = RigSimNode(dds_profile=dds_profile)
+        logger.info(f"DDS profile: {dds_profile}")
         try:
             node.configure()
         except ConfigError as exc:

@@ -18,6 +18,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from rig_tools.dds_profile import use_project_profile
 from rig_tools.params import EXIT_CONFIG, ConfigError
 
 NodeT = TypeVar("NodeT", bound=Node)
@@ -84,6 +85,7 @@ def run_nodes(
             (``ConfigError`` always gives ``EXIT_CONFIG``).
     """
     codes: dict[type[Exception], int] = {ConfigError: EXIT_CONFIG, **(errors or {})}
+    dds_profile = use_project_profile()  # before rclpy.init: Fast DDS reads it at start-up
     rclpy.init(
         args=list(args) if args is not None else None,
         signal_handler_options=SignalHandlerOptions.NO,
@@ -93,6 +95,8 @@ def run_nodes(
     try:
         for make in make_nodes:
             nodes.append(make())
+        if nodes:
+            nodes[0].get_logger().info(f"DDS profile: {dds_profile}")
         return body(nodes, stop)
     except tuple(codes) as exc:
         print(f"[{name}] error: {exc}", file=sys.stderr)
