@@ -12,18 +12,25 @@ from collections.abc import Sequence
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 
 from rig_core.model import Scenario
 from rig_msgs.msg import FrictionCondition, RigState
 from rig_tools import contract
 from rig_tools.launcher import ManagedProcess
+from rig_tools.raw_io import RawIo
+
+#: How often ``follow`` looks at the newest state [s]: the progress line, the friction
+#: announcements and the end of the run need nothing finer.
+POLL_PERIOD_S = 0.05
 
 
 class RunObserver:
-    """Subscribes to the rig state (newest sample only) on a private context."""
+    """Follows the rig state on a private context: every ``POLL_PERIOD_S`` it takes the newest
+    sample from a polled raw reader (depth 1), instead of waking Python for each of the
+    1000 samples a second."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
@@ -31,17 +38,15 @@ class RunObserver:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = Node("rig_up_observer", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.sim_time = math.nan
-        self.healthy = True
-        self.frames = 0
-        self.node.create_subscription(
+        self._io = RawIo(self.node)
+        self._state_reader = self._io.reader(
             RigState,
             contract.RIG_STATE,
-            self._on_state,
             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
         )
+        self.sim_time = math.nan
+        self.healthy = True
+        self.frames = 0  # states taken (at most one per poll)
         self._friction_pub = self.node.create_publisher(
             FrictionCondition, contract.FRICTION_CONDITION, contract.LATCHED_QOS
         )
@@ -66,7 +71,14 @@ class RunObserver:
             msg.header.stamp = self.node.get_clock().now().to_msg()
             self._friction_pub.publish(msg)
 
-    def _on_state(self, msg: RigState) -> None:
+    def poll(self) -> None:
+        """Take the newest rig state, if one came since the last poll."""
+        newest = None
+        for data, _received in self._state_reader.take():
+            newest = data
+        if newest is None:
+            return
+        msg = deserialize_message(newest, RigState)
         self.sim_time = float(msg.sim_time)
         self.healthy = bool(msg.healthy)
         self.frames += 1
@@ -79,7 +91,8 @@ class RunObserver:
         last_print = start
         simulator = processes[-1]
         while True:
-            self.executor.spin_once(timeout_sec=0.05)
+            time.sleep(POLL_PERIOD_S)
+            self.poll()
             now = time.monotonic()
             if math.isfinite(self.sim_time):
                 self.announce_friction(self.sim_time)
@@ -101,7 +114,6 @@ class RunObserver:
                 last_print = now
 
     def close(self) -> None:
-        self.executor.remove_node(self.node)
+        self._io.destroy()
         self.node.destroy_node()
-        self.executor.shutdown()
         rclpy.try_shutdown(context=self.context)
