@@ -28,7 +28,13 @@ Figures (one JSON object on the last line of stdout):
     empty_loop            the floor under late_frame_pct, measured just before the window
                           (bench_wakeup.py, --floor-duration s): frames of a loop paced like
                           the sim's but doing no work that would already count as late, with
-                          the sim's spin margin and without (empty_late_frame_pct_sleep).
+                          the sim's spin margin and without (empty_late_frame_pct_sleep);
+    late_episodes_from_bag
+                          the late frames again, from the recorded /rig/step_timing (warm-up
+                          excluded, so over a slightly longer span than late_frame_pct), split
+                          by how their episode (consecutive late frames) began: with a wake-up
+                          more than half a period late (late_wakeup_*: the loop was not run)
+                          or with a frame that took too long (long_frame_*).
 
 Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--warmup 3]
                                 [--realtime-priority 0..99]  (SCHED_FIFO for the sim loop and
@@ -62,6 +68,7 @@ LOCKSTEP_SPIN_S = 0.0005
 COMMAND_SOURCE = ROOT / "test" / "nodes" / "sim_command_source.py"
 SIM_STATUS = "rig_sim: plant"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
+LATE_FRACTION = 0.1  # a frame is late beyond 10 % of the period after its deadline (rig_sim)
 
 
 def _stat_ticks(stat: str) -> int:
@@ -267,6 +274,61 @@ def realtime_phase(args: argparse.Namespace, env: dict[str, str], run_dir: Path)
     }
 
 
+def late_episodes(bag: Path, warmup_s: float, period_ns: int = 1_000_000) -> dict[str, Any]:
+    """The window's late frames split by how their episode began, from the recorded
+    /rig/step_timing: an episode is a run of consecutive late frames; it began with a late
+    wake-up when its first frame woke more than half a period after the frame's start (the
+    thread was not run: the host, or something above the loop's priority), else with a long
+    frame (the frame's own work or a publish took too long)."""
+    import numpy as np
+    from rig_tools.bag import read_recording
+    from rig_tools.bagdata import rig_msgs_typestore
+
+    from rig_tools import contract
+
+    store = rig_msgs_typestore()
+    rows = []
+    for m in read_recording(bag, topics=[contract.STEP_TIMING]):
+        t = store.deserialize_cdr(m.data, m.msgtype)
+        rows.append((t.sequence, t.frame_start_ns, t.deadline_ns, t.lateness_ns))
+    if not rows:
+        return {"frames": 0, "note": "no /rig/step_timing in the bag"}
+    seq, woke, deadline, lateness = np.array(sorted(rows), dtype=np.int64).T
+    keep = seq * period_ns >= warmup_s * 1e9
+    seq, woke, deadline, lateness = seq[keep], woke[keep], deadline[keep], lateness[keep]
+    late = lateness > LATE_FRACTION * period_ns
+    wake_delay = woke - (deadline - period_ns)
+    kinds = {"late_wakeup": [0, 0], "long_frame": [0, 0]}  # episodes, late frames
+    longest = 0
+    i = 0
+    while i < len(seq):
+        if not late[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < len(seq) and late[j + 1] and seq[j + 1] == seq[j] + 1:
+            j += 1
+        kind = kinds["late_wakeup" if wake_delay[i] > period_ns // 2 else "long_frame"]
+        kind[0] += 1
+        kind[1] += j - i + 1
+        longest = max(longest, j - i + 1)
+        i = j + 1
+    n = len(seq)
+    return {
+        "frames": n,
+        "late_frame_pct": round(100.0 * late.sum() / n, 4),
+        **{
+            f"{name}_episodes": episodes for name, (episodes, _) in kinds.items()
+        },
+        **{
+            f"{name}_late_frame_pct": round(100.0 * frames / n, 4)
+            for name, (_, frames) in kinds.items()
+        },
+        "longest_episode_frames": longest,
+        "max_wakeup_delay_ms": round(float(wake_delay.max()) * 1e-6, 3),
+    }
+
+
 def lockstep_phase(
     args: argparse.Namespace, env: dict[str, str], run_dir: Path, *, lag: int, spin: float = 0.0
 ) -> dict[str, Any]:
@@ -418,6 +480,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"empty-loop floor: {json.dumps(floor)}", flush=True)
             rt = realtime_phase(args, env, run_dir)
             print(f"realtime phase: {json.dumps(rt, default=str)}", flush=True)
+            episodes = late_episodes(run_dir / "bag", args.warmup)
             ls = lockstep_phase(args, env, run_dir, lag=0)
             print(f"lockstep phase (lag 0): {json.dumps(ls, default=str)}", flush=True)
             ls1 = lockstep_phase(args, env, run_dir, lag=1)
@@ -468,6 +531,7 @@ def main(argv: list[str] | None = None) -> int:
         "exit_codes": rt["exit_codes"],
         "machine_during_window": rt["machine"],
         "empty_loop": _floor_figures(floor, args.spin_margin),
+        "late_episodes_from_bag": episodes,
     }
     print(json.dumps(result))
     return 0
