@@ -40,6 +40,7 @@ from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rig_tools.cdr import LayoutReader
 from rig_tools.dds_profile import use_project_profile
+from rig_tools.node_main import shutdown_deadline
 from rig_tools.raw_io import RawIo, system_to_steady_offset_ns
 from rig_tools.realtime import raise_other_threads, request_fifo
 from rosgraph_msgs.msg import Clock
@@ -778,15 +779,18 @@ def main(args: list[str] | None = None) -> int:
         return code
     finally:
         stop.set()
+        # The loop thread's join may take up to 5 s (deactivate); the teardown after it is
+        # bounded, so a stuck middleware call ends the process with its stacks in the log.
         if node is not None:
             node.deactivate()
-        if spin_thread is not None:
-            spin_thread.join(2.0)
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with shutdown_deadline():
+            if spin_thread is not None:
+                spin_thread.join(2.0)
+            if executor is not None:
+                executor.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

@@ -8,10 +8,12 @@ node is always destroyed and rclpy shut down.
 
 from __future__ import annotations
 
+import contextlib
+import faulthandler
 import signal
 import sys
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, TypeVar
 
 import rclpy
@@ -22,6 +24,26 @@ from rig_tools.dds_profile import use_project_profile
 from rig_tools.params import EXIT_CONFIG, ConfigError
 
 NodeT = TypeVar("NodeT", bound=Node)
+
+#: Longest time the middleware teardown of a stopping process may take [s]: well inside the
+#: 10 s the launcher waits after SIGINT before it kills a process.
+SHUTDOWN_DEADLINE_S = 6.0
+
+
+@contextlib.contextmanager
+def shutdown_deadline(seconds: float = SHUTDOWN_DEADLINE_S) -> Iterator[None]:
+    """Bound the teardown after a stop: if the body has not finished within ``seconds``, every
+    thread's Python stack goes to stderr and the process exits with code 1.
+
+    A teardown stuck in a middleware call would otherwise wait for the launcher's SIGKILL and
+    leave nothing in the log to say where it hung. Wrap only what may not take long (destroying
+    nodes, the executor, rclpy's shutdown), never the closing of a recording.
+    """
+    faulthandler.dump_traceback_later(seconds, exit=True)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
 
 
 def install_stop_handlers() -> threading.Event:
@@ -102,9 +124,10 @@ def run_nodes(
         print(f"[{name}] error: {exc}", file=sys.stderr)
         return next(code for kind, code in codes.items() if isinstance(exc, kind))
     finally:
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with shutdown_deadline():
+            for node in reversed(nodes):
+                node.destroy_node()
+            rclpy.try_shutdown()
 
 
 def run_node(
