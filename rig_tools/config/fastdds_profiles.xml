@@ -10,8 +10,10 @@
   (about 1.3 us per sample on the 2-core test VM). With Fast DDS's defaults a 1 kHz stream of
   129-byte messages is acknowledged about every 512 samples (a heartbeat piggybacked on the
   data every 64 KiB), so every ~0.5 s the simulator's publish blocked for 0.5 - 1 ms and the
-  frame ran late. Heartbeats every 50 ms instead acknowledge about 50 samples at a time and
-  the lock is held for tens of microseconds (docs/rig_sim.md, "Acknowledgements").
+  frame ran late. A heartbeat every 200 ms acknowledges at most ~200 samples at a time (lock
+  held ~0.25 ms). Not shorter: each heartbeat also makes a lagging reader ask for what it
+  missed, and with 50 ms a lagging deep-history test subscriber was repaired so often that a
+  lockstep run stalled (docs/rig_sim.md, "Acknowledgements").
   Only the writer's side matters; readers answer heartbeats as the protocol says.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -23,7 +25,7 @@
       <times>
         <heartbeatPeriod>
           <sec>0</sec>
-          <nanosec>50000000</nanosec>
+          <nanosec>200000000</nanosec>
         </heartbeatPeriod>
       </times>
     </data_writer>

@@ -50,9 +50,9 @@ def test_the_profile_sets_the_default_writer_acknowledgement_cadence() -> None:
     seconds = int(period.findtext("f:sec", namespaces=NS)) + 1e-9 * int(
         period.findtext("f:nanosec", namespaces=NS)
     )
-    # Short enough that a 1 kHz stream is acknowledged in steps of tens of samples, long
-    # enough that a writer does not flood its readers with heartbeats.
-    assert 0.01 <= seconds <= 0.2
+    # Short enough that a 1 kHz stream is acknowledged in steps of at most a few hundred
+    # samples, long enough that a lagging reader is not asked to catch up all the time.
+    assert 0.05 <= seconds <= 0.25
 
 
 _MAKE_A_WRITER = """
