@@ -68,7 +68,6 @@ LOCKSTEP_SPIN_S = 0.0005
 COMMAND_SOURCE = ROOT / "test" / "nodes" / "sim_command_source.py"
 SIM_STATUS = "rig_sim: plant"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
-LATE_FRACTION = 0.1  # a frame is late beyond 10 % of the period after its deadline (rig_sim)
 
 
 def _stat_ticks(stat: str) -> int:
@@ -281,6 +280,7 @@ def late_episodes(bag: Path, warmup_s: float, period_ns: int = 1_000_000) -> dic
     thread was not run: the host, or something above the loop's priority), else with a long
     frame (the frame's own work or a publish took too long)."""
     import numpy as np
+    from rig_sim.sim_node import LATE_FRACTION  # the sim's own criterion of a late frame
     from rig_tools.bag import read_recording
     from rig_tools.bagdata import rig_msgs_typestore
 

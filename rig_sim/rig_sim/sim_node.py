@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import gc
 import math
-import signal
 import sys
 import threading
 import time
@@ -40,7 +39,7 @@ from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rig_tools.cdr import LayoutReader
 from rig_tools.dds_profile import use_project_profile
-from rig_tools.node_main import shutdown_deadline
+from rig_tools.node_main import install_stop_handlers, shutdown_deadline
 from rig_tools.raw_io import RawIo, system_to_steady_offset_ns
 from rig_tools.realtime import raise_other_threads, request_fifo
 from rosgraph_msgs.msg import Clock
@@ -733,13 +732,7 @@ def main(args: list[str] | None = None) -> int:
     """Console script ``rig_sim_node``: configure, activate, run until SIGINT/SIGTERM."""
     dds_profile = use_project_profile()  # before rclpy.init: Fast DDS reads it at start-up
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-
-    def _on_signal(signum: int, _frame: object) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGINT, _on_signal)
-    signal.signal(signal.SIGTERM, _on_signal)
+    stop = install_stop_handlers()
     # The loop thread must get the GIL back quickly after its sleep (default switch: 5 ms).
     sys.setswitchinterval(2e-4)
     logger = rclpy.logging.get_logger(NODE_NAME)
