@@ -59,6 +59,7 @@ from rig_core.validation.report import (
     ONSET_TOL_S,
     PAPER_ADHESION_DRY,
     PAPER_ADHESION_WET,
+    PAPER_CRITICAL_SPEED_KMH,
     PAPER_LATERAL_FRONT_MM,
     PAPER_ONSET_67_S,
 )
@@ -73,7 +74,6 @@ RANGE_ROOT_U = (0.0040, 0.0075)  # m
 # the crown radius (21 km/h at 85 mm, 27.9 at 120 mm, 32.5 at 140 mm; docs/validation.md).
 RANGE_CROWN_DOC = (0.050, 0.150)  # m
 RANGE_CROWN = (0.120, 0.150)  # m
-PAPER_RUNDOWN_RT_KMH = 31.0
 # Wheel profile shape chosen by the screening (docs/validation.md; not re-fitted here), with the
 # documented plausible ranges of a worn 1:4 freight profile that the screening sampled.
 SCREENED_PROFILE = {"tread_slope": 0.0287, "tread_radius": 0.2259, "root_radius": 0.0065}
@@ -169,11 +169,13 @@ def fit_friction(params: RigParameters, log: Callable[[str], None]) -> list[Fit]
     return fits
 
 
-def _rundown_speed(params: RigParameters, contact: ContactModel) -> float:
-    """Run-down critical speed of the real-time model [km/h] (reported, not fitted)."""
+def _rundown_speed(
+    params: RigParameters, contact: ContactModel, variant: Variant = "realtime"
+) -> float:
+    """Run-down critical speed of one variant [km/h] (67 km/h, -3 km/h/s, car-body pulse)."""
     sc = vr.rundown_scenario()
-    m = RigModel(params=params, variant="realtime", scenario=sc, contact=contact)
-    tr = vr.run(sc, variant="realtime", model=m)
+    m = RigModel(params=params, variant=variant, scenario=sc, contact=contact)
+    tr = vr.run(sc, variant=variant, model=m)
     v, a = vr.critical_speed(tr)
     if math.isnan(v):
         if math.isnan(a) or a < vr.HUNT_MM:
@@ -292,8 +294,16 @@ class CrownStage:
     crown: float
     root_fit: Fit
     kx_fit: Fit
-    rundown_kmh: float
+    rundown_kmh: float  #: real-time run-down critical speed [km/h]
     onset_full_s: float  #: full-variant onset at 67 km/h with the fitted values [s]
+    rundown_full_kmh: float  #: full-variant run-down critical speed [km/h]
+
+    def rundown_error(self) -> float:
+        """Larger of the two variants' run-down errors against [P] Sec. 5.1 [km/h]."""
+        return max(
+            abs(self.rundown_kmh - PAPER_CRITICAL_SPEED_KMH["realtime"]),
+            abs(self.rundown_full_kmh - PAPER_CRITICAL_SPEED_KMH["full"]),
+        )
 
 
 def crown_stage(params: RigParameters, crown: float, log: Callable[[str], None]) -> CrownStage:
@@ -304,9 +314,13 @@ def crown_stage(params: RigParameters, crown: float, log: Callable[[str], None])
     kx_fit = fit_spring_kx(params, contact, log, contact_full)
     p = params.replace(car_bolster__spring_kx=kx_fit.value)
     rd = _rundown_speed(p, contact)
+    rd_full = _rundown_speed(p, contact_full, "full")
     t_full = _onset(p, contact_full, "full")
-    log(f"  roller_crown_radius {crown * 1e3:.2f} mm -> run-down critical speed {rd:.2f} km/h")
-    return CrownStage(crown, root_fit, kx_fit, rd, t_full)
+    log(
+        f"  roller_crown_radius {crown * 1e3:.2f} mm -> run-down critical speed {rd:.2f} km/h "
+        f"(real-time), {rd_full:.2f} km/h (full)"
+    )
+    return CrownStage(crown, root_fit, kx_fit, rd, t_full, rd_full)
 
 
 CROWN_GRID_STEP = 0.0025  # m
@@ -323,7 +337,13 @@ def _constant_speed_outcomes(params: RigParameters, contact: ContactModel) -> tu
 
 
 def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, CrownStage]:
-    """roller_crown_radius against the run-down critical speed of the real-time model (31 km/h).
+    """roller_crown_radius against the run-down critical speeds of both variants.
+
+    [P] Sec. 5.1 gives 31 km/h for its real-time model and 33 km/h for its full model; both of
+    our variants share one parameter set, so the admissible grid point with the smallest
+    larger error of the two wins (:meth:`CrownStage.rundown_error`); where the two variants'
+    run-downs lie close together this puts both near 32 km/h, inside both tolerance bands,
+    rather than one on its target and the other at the edge of its band.
 
     A grid search (step CROWN_GRID_STEP over RANGE_CROWN), not Brent: the run-down figure is
     not monotonic in the crown radius (whether the car-body pulse starts the flange limit cycle
@@ -332,11 +352,11 @@ def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, C
     also keep the 35 km/h disturbed run stable and the 54.6 km/h disturbed run hunting, and
     both variants' onsets within the validation tolerance ONSET_TOL_S of 5.5 s (the onset fit
     can only balance the two: above a 140 mm crown the gap between them grows beyond twice the
-    tolerance); the admissible point nearest 31 km/h wins.
+    tolerance).
     """
     lo, hi = RANGE_CROWN
     n = round((hi - lo) / CROWN_GRID_STEP)
-    best: tuple[float, CrownStage] | None = None
+    best: CrownStage | None = None
     for k in range(n + 1):
         c = lo + k * CROWN_GRID_STEP
         st = crown_stage(params, c, log)
@@ -350,25 +370,31 @@ def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, C
         ok = o35 == "stable" and o54 == "hunting" and onsets_ok
         log(
             f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54}, onsets "
-            f"{st.kx_fit.achieved:.2f} s (real-time) / {st.onset_full_s:.2f} s (full) -> "
-            f"admissible {ok}"
+            f"{st.kx_fit.achieved:.2f} s (real-time) / {st.onset_full_s:.2f} s (full), "
+            f"larger run-down error {st.rundown_error():.2f} km/h -> admissible {ok}"
         )
-        err = abs(st.rundown_kmh - PAPER_RUNDOWN_RT_KMH)
-        if ok and (best is None or err < best[0]):
-            best = (err, st)
+        if ok and (best is None or st.rundown_error() < best.rundown_error()):
+            best = st
     if best is None:
         raise RuntimeError("no admissible roller crown radius in the range")
-    st = best[1]
     fit = Fit(
         "roller_crown_radius",
-        st.crown,
+        best.crown,
         *RANGE_CROWN,
-        f"run-down critical speed {PAPER_RUNDOWN_RT_KMH} km/h (real-time model, from 67 km/h "
-        f"at -3 km/h/s; grid step {CROWN_GRID_STEP * 1e3:g} mm)",
-        st.rundown_kmh,
+        _crown_target(),
+        best.rundown_error(),
         n + 1,
     )
-    return fit, st
+    return fit, best
+
+
+def _crown_target() -> str:
+    rt, full = PAPER_CRITICAL_SPEED_KMH["realtime"], PAPER_CRITICAL_SPEED_KMH["full"]
+    return (
+        f"run-down critical speeds {rt:g} km/h (real-time model) and {full:g} km/h (full model), "
+        f"from 67 km/h at -3 km/h/s, the larger error [km/h] minimised; grid step "
+        f"{CROWN_GRID_STEP * 1e3:g} mm"
+    )
 
 
 # ------------------------------------------------------------------ writing the YAML files
@@ -453,7 +479,7 @@ def calibrate(
         params = params.replace(car_bolster__spring_kx=kx_fit.value)
         st = crown_stage(params, crown_fit.value, log)
         kx_fit, root_fit = st.kx_fit, st.root_fit
-        crown_fit = dataclasses.replace(crown_fit, achieved=st.rundown_kmh)
+        crown_fit = dataclasses.replace(crown_fit, achieved=st.rundown_error())
     params = params.replace(car_bolster__spring_kx=kx_fit.value)
     fits += [crown_fit, kx_fit, root_fit]
     log(f"calibration took {time.perf_counter() - t0:.0f} s")
