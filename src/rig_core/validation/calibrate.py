@@ -358,7 +358,9 @@ def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, C
     n = round((hi - lo) / CROWN_GRID_STEP)
     best: CrownStage | None = None
     for k in range(n + 1):
-        c = lo + k * CROWN_GRID_STEP
+        # As the YAML file holds it: the run-down moves by 0.1 - 0.2 km/h between 0.14 and
+        # 0.12 + 8 * 0.0025 = 0.13999999999999999 m (the end of the limit cycle is that sensitive).
+        c = _as_written(lo + k * CROWN_GRID_STEP, ".5f")
         st = crown_stage(params, c, log)
         contact = _contact(st.root_fit.value, 1, c)
         o35, o54 = _constant_speed_outcomes(

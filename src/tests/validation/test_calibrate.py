@@ -67,7 +67,7 @@ def test_crown_fit_minimises_the_larger_of_the_two_variants_run_down_errors(monk
         0.125: _stage(0.125, 31.0, 33.0, onset_rt=3.0),
     }
     monkeypatch.setattr(cal, "RANGE_CROWN", (0.120, 0.125))
-    monkeypatch.setattr(cal, "crown_stage", lambda params, c, log: stages[round(c, 5)])
+    monkeypatch.setattr(cal, "crown_stage", lambda params, c, log: stages[c])
     monkeypatch.setattr(cal, "_constant_speed_outcomes", lambda p, c: ("stable", "hunting"))
     fit, st = cal.fit_crown(load_parameters(), lambda s: None)
     assert st.crown == 0.1225
