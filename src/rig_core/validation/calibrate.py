@@ -1,8 +1,8 @@
 """Calibration of the unknown rig parameters against the paper's results.
 
-``python -m rig_core.validation.calibrate [--dry-run]`` fits, in this order (each a bounded
-one-dimensional root search, Brent's method via :func:`scipy.optimize.brentq`, over the
-documented plausible range; two outer passes because the fits interact weakly):
+``python -m rig_core.validation.calibrate [--dry-run] [--jobs N]`` fits, in this order (1 - 3
+are bounded one-dimensional root searches, Brent's method via :func:`scipy.optimize.brentq`,
+over the documented plausible range; 4 is a grid search around 2 and 3):
 
 1. friction sets ``rig_wet`` / ``rig_dry`` (contact.yaml), their ``mu0`` only (the Polach
    shape parameters A, B, k_A, k_S stay those of Polach's wet / dry sets; one adhesion level
@@ -25,6 +25,11 @@ documented plausible range; two outer passes because the fits interact weakly):
    the lateral displacement at which flange contact begins: maximum front wheelset lateral
    displacement under 850 N = 3.5 mm ([P] Sec. 3.3). Range [4.0, 7.5] mm (flange contact
    between about 1.9 and 4.6 mm of wheelset displacement).
+4. ``roller_crown_radius`` and ``profile.root_radius`` (contact.yaml), a grid search with 2 and
+   3 inside at every point: the run-down critical speeds of both variants, 31 km/h (real-time)
+   and 33 km/h (full) ([P] Sec. 5.1), the larger error minimised, among the points that keep
+   the constant-speed outcomes and both onsets (:func:`fit_crown`). ``--jobs`` spreads the
+   grid over worker processes.
 
 The fitted values are written back into the YAML files with their search range and provenance
 ("calibrated by rig_core.validation.calibrate on <date> against <target>"). Each fitted value is
@@ -35,9 +40,12 @@ is sensitive to the last digits of spring_kx).
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import dataclasses
 import datetime as _dt
 import math
+import multiprocessing
+import os
 import re
 import sys
 import time
@@ -76,12 +84,9 @@ RANGE_CROWN_DOC = (0.050, 0.150)  # m
 RANGE_CROWN = (0.120, 0.150)  # m
 # Wheel profile shape chosen by the screening (docs/validation.md; not re-fitted here), with the
 # documented plausible ranges of a worn 1:4 freight profile that the screening sampled.
-SCREENED_PROFILE = {"tread_slope": 0.0287, "tread_radius": 0.2259, "root_radius": 0.0065}
-SCREENED_RANGES = {
-    "tread_slope": (0.025, 0.075),
-    "tread_radius": (0.10, 0.30),
-    "root_radius": (0.003, 0.0075),
-}
+SCREENED_PROFILE = {"tread_slope": 0.0287, "tread_radius": 0.2259}
+SCREENED_RANGES = {"tread_slope": (0.025, 0.075), "tread_radius": (0.10, 0.30)}
+RANGE_ROOT_RADIUS_DOC = (0.003, 0.0075)  # m, 12 - 30 mm full scale (limited by the flange)
 
 
 @dataclass
@@ -97,11 +102,15 @@ class Fit:
     evaluations: int
 
 
-def _contact(root_u: float, n_points: int, crown: float | None = None) -> ContactModel:
+def _contact(
+    root_u: float, n_points: int, crown: float | None = None, root_radius: float | None = None
+) -> ContactModel:
     cfg = load_contact_config()
     prof = dict(cfg.profile)
     prof.update(SCREENED_PROFILE)
     prof["root_u"] = root_u
+    if root_radius is not None:
+        prof["root_radius"] = root_radius
     repl: dict[str, object] = {"profile": prof}
     if crown is not None:
         repl["roller_crown_radius"] = crown
@@ -215,12 +224,10 @@ def fit_spring_kx(
     variant hunts earlier: its linear critical speed is 2 - 3 km/h lower). Without it, the
     real-time onset alone.
 
-    Why not the run-down critical speed: the model's hunting has no hysteresis (its run-down
-    critical speed equals its linear critical speed within a few km/h), so fitting the
-    run-down to 31 km/h makes the model hunt at 35 km/h and under the 850 N forces,
-    contradicting four other paper results; the onset time constrains the growth rate at
-    67 km/h and so puts the linear critical speed between 54.6 and 67 km/h as the paper's
-    constant-speed runs require. The run-down figure is reported, not fitted.
+    Why not the run-down critical speed: that is the end of the subcritical flange-root limit
+    cycle, set mostly by the profile and crown (fitted by :func:`fit_crown`); the onset time
+    constrains the growth rate of the centred run at 67 km/h and so puts the linear critical
+    speed between 54.6 and 67 km/h, as the paper's constant-speed runs require.
     """
 
     def f(kx: float) -> float:
@@ -265,12 +272,15 @@ def _max_front(params: RigParameters, contact: ContactModel) -> float:
 
 
 def fit_root_u(
-    params: RigParameters, log: Callable[[str], None], crown: float | None = None
+    params: RigParameters,
+    log: Callable[[str], None],
+    crown: float | None = None,
+    root_radius: float | None = None,
 ) -> Fit:
     """profile.root_u against the maximum front wheelset displacement under 850 N."""
 
     def f(u: float) -> float:
-        y = _max_front(params, _contact(u, 1, crown))
+        y = _max_front(params, _contact(u, 1, crown, root_radius))
         log(f"  profile.root_u {u * 1e3:.3f} mm -> max front lateral {y:.3f} mm")
         return y - PAPER_LATERAL_FRONT_MM
 
@@ -289,7 +299,7 @@ def fit_root_u(
 
 @dataclass
 class CrownStage:
-    """Result of one crown radius evaluation: inner fits and the run-down figure."""
+    """Result of one grid point (crown and root radius): inner fits, run-downs and outcomes."""
 
     crown: float
     root_fit: Fit
@@ -297,6 +307,9 @@ class CrownStage:
     rundown_kmh: float  #: real-time run-down critical speed [km/h]
     onset_full_s: float  #: full-variant onset at 67 km/h with the fitted values [s]
     rundown_full_kmh: float  #: full-variant run-down critical speed [km/h]
+    root_radius: float  #: profile.root_radius of the point [m]
+    outcome_35: str = ""  #: 35 km/h disturbed run (real-time): should be "stable"
+    outcome_54: str = ""  #: 54.6 km/h disturbed run (real-time): should be "hunting"
 
     def rundown_error(self) -> float:
         """Larger of the two variants' run-down errors against [P] Sec. 5.1 [km/h]."""
@@ -305,25 +318,44 @@ class CrownStage:
             abs(self.rundown_full_kmh - PAPER_CRITICAL_SPEED_KMH["full"]),
         )
 
+    def admissible(self) -> bool:
+        """The point keeps the constant-speed outcomes and both onsets within tolerance."""
+        onsets_ok = all(
+            abs(t - PAPER_ONSET_67_S) <= ONSET_TOL_S
+            for t in (self.kx_fit.achieved, self.onset_full_s)
+        )
+        return self.outcome_35 == "stable" and self.outcome_54 == "hunting" and onsets_ok
 
-def crown_stage(params: RigParameters, crown: float, log: Callable[[str], None]) -> CrownStage:
-    """For a roller crown radius: fit root_u (850 N front) and spring_kx (onset), run down."""
-    root_fit = fit_root_u(params, log, crown)
-    contact = _contact(root_fit.value, 1, crown)
-    contact_full = _contact(root_fit.value, 3, crown)
+
+def crown_stage(
+    params: RigParameters,
+    crown: float,
+    log: Callable[[str], None],
+    root_radius: float | None = None,
+) -> CrownStage:
+    """For a crown and root radius: fit root_u (850 N front) and spring_kx (onset), run down."""
+    rr = float(load_contact_config().profile["root_radius"]) if root_radius is None else root_radius
+    root_fit = fit_root_u(params, log, crown, rr)
+    contact = _contact(root_fit.value, 1, crown, rr)
+    contact_full = _contact(root_fit.value, 3, crown, rr)
     kx_fit = fit_spring_kx(params, contact, log, contact_full)
     p = params.replace(car_bolster__spring_kx=kx_fit.value)
     rd = _rundown_speed(p, contact)
     rd_full = _rundown_speed(p, contact_full, "full")
     t_full = _onset(p, contact_full, "full")
     log(
-        f"  roller_crown_radius {crown * 1e3:.2f} mm -> run-down critical speed {rd:.2f} km/h "
-        f"(real-time), {rd_full:.2f} km/h (full)"
+        f"  roller_crown_radius {crown * 1e3:.2f} mm, root_radius {rr * 1e3:.2f} mm -> run-down "
+        f"critical speed {rd:.2f} km/h (real-time), {rd_full:.2f} km/h (full)"
     )
-    return CrownStage(crown, root_fit, kx_fit, rd, t_full, rd_full)
+    return CrownStage(crown, root_fit, kx_fit, rd, t_full, rd_full, rr)
 
 
 CROWN_GRID_STEP = 0.0025  # m
+# Root radius of the wheel's flange root (1:4; 24 - 26 mm full scale). The screening found the
+# run-down critical speed falling as the root radius grows (docs/validation.md); below about
+# 6 mm the 427 N pulse at 54.6 km/h no longer starts the flange limit cycle at the crowns that
+# give the run-down, so the grid brackets the useful part of the documented range.
+ROOT_RADIUS_GRID = (0.0060, 0.00625, 0.0065)  # m
 
 
 def _constant_speed_outcomes(params: RigParameters, contact: ContactModel) -> tuple[str, str]:
@@ -336,8 +368,56 @@ def _constant_speed_outcomes(params: RigParameters, contact: ContactModel) -> tu
     return out[0], out[1]
 
 
-def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, CrownStage]:
-    """roller_crown_radius against the run-down critical speeds of both variants.
+def grid_point(
+    params: RigParameters, crown: float, root_radius: float
+) -> tuple[CrownStage, list[str]]:
+    """One grid point of :func:`fit_crown`, with its log lines (a process pool task)."""
+    lines: list[str] = []
+    st = crown_stage(params, crown, lines.append, root_radius)
+    contact = _contact(st.root_fit.value, 1, crown, root_radius)
+    o35, o54 = _constant_speed_outcomes(
+        params.replace(car_bolster__spring_kx=st.kx_fit.value), contact
+    )
+    st = dataclasses.replace(st, outcome_35=o35, outcome_54=o54)
+    lines.append(
+        f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54}, onsets "
+        f"{st.kx_fit.achieved:.2f} s (real-time) / {st.onset_full_s:.2f} s (full), "
+        f"larger run-down error {st.rundown_error():.2f} km/h -> admissible {st.admissible()}"
+    )
+    return st, lines
+
+
+def _grid_points(
+    params: RigParameters,
+    points: list[tuple[float, float]],
+    log: Callable[[str], None],
+    jobs: int,
+) -> list[CrownStage]:
+    """Evaluate ``(crown, root_radius)`` points, in ``jobs`` worker processes if > 1."""
+    stages: list[CrownStage] = []
+    if jobs <= 1:
+        for c, rr in points:
+            st, lines = grid_point(params, c, rr)
+            for line in lines:
+                log(line)
+            stages.append(st)
+        return stages
+    # Spawned workers: each imports the core afresh (the numba kernels come from the cache).
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        futures = [pool.submit(grid_point, params, c, rr) for c, rr in points]
+        for fut in futures:  # in grid order, so the log reads as with one job
+            st, lines = fut.result()
+            for line in lines:
+                log(line)
+            stages.append(st)
+    return stages
+
+
+def fit_crown(
+    params: RigParameters, log: Callable[[str], None], jobs: int = 1
+) -> tuple[Fit, Fit, CrownStage]:
+    """roller_crown_radius and profile.root_radius against both variants' run-down speeds.
 
     [P] Sec. 5.1 gives 31 km/h for its real-time model and 33 km/h for its full model; both of
     our variants share one parameter set, so the admissible grid point with the smallest
@@ -345,57 +425,52 @@ def fit_crown(params: RigParameters, log: Callable[[str], None]) -> tuple[Fit, C
     run-downs lie close together this puts both near 32 km/h, inside both tolerance bands,
     rather than one on its target and the other at the edge of its band.
 
-    A grid search (step CROWN_GRID_STEP over RANGE_CROWN), not Brent: the run-down figure is
-    not monotonic in the crown radius (whether the car-body pulse starts the flange limit cycle
-    at 67 km/h changes between neighbouring crowns). Each grid point refits profile.root_u
-    (850 N front 3.5 mm) and car_bolster.spring_kx (onset 5.5 s at 67 km/h); admissible points
-    also keep the 35 km/h disturbed run stable and the 54.6 km/h disturbed run hunting, and
-    both variants' onsets within the validation tolerance ONSET_TOL_S of 5.5 s (the onset fit
-    can only balance the two: above a 140 mm crown the gap between them grows beyond twice the
-    tolerance).
+    A grid search (CROWN_GRID_STEP over RANGE_CROWN times ROOT_RADIUS_GRID), not Brent: the
+    run-down figure ends where a limit cycle dies out, and that end is sensitive (0.1 - 0.2 km/h
+    for a crown change in the 17th digit), so a root search would chase its scatter. Each grid
+    point refits profile.root_u (850 N front 3.5 mm) and car_bolster.spring_kx (onset 5.5 s at
+    67 km/h); admissible points also keep the 35 km/h disturbed run stable and the 54.6 km/h
+    disturbed run hunting, and both variants' onsets within the validation tolerance
+    ONSET_TOL_S of 5.5 s (the onset fit can only balance the two: above a 140 mm crown the gap
+    between them grows beyond twice the tolerance).
     """
     lo, hi = RANGE_CROWN
     n = round((hi - lo) / CROWN_GRID_STEP)
-    best: CrownStage | None = None
-    for k in range(n + 1):
-        # As the YAML file holds it: the run-down moves by 0.1 - 0.2 km/h between 0.14 and
-        # 0.12 + 8 * 0.0025 = 0.13999999999999999 m (the end of the limit cycle is that sensitive).
-        c = _as_written(lo + k * CROWN_GRID_STEP, ".5f")
-        st = crown_stage(params, c, log)
-        contact = _contact(st.root_fit.value, 1, c)
-        o35, o54 = _constant_speed_outcomes(
-            params.replace(car_bolster__spring_kx=st.kx_fit.value), contact
-        )
-        onsets_ok = all(
-            abs(t - PAPER_ONSET_67_S) <= ONSET_TOL_S for t in (st.kx_fit.achieved, st.onset_full_s)
-        )
-        ok = o35 == "stable" and o54 == "hunting" and onsets_ok
-        log(
-            f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54}, onsets "
-            f"{st.kx_fit.achieved:.2f} s (real-time) / {st.onset_full_s:.2f} s (full), "
-            f"larger run-down error {st.rundown_error():.2f} km/h -> admissible {ok}"
-        )
-        if ok and (best is None or st.rundown_error() < best.rundown_error()):
-            best = st
-    if best is None:
-        raise RuntimeError("no admissible roller crown radius in the range")
-    fit = Fit(
+    # As the YAML file holds it: the run-down moves by 0.1 - 0.2 km/h between 0.14 and
+    # 0.12 + 8 * 0.0025 = 0.13999999999999999 m (the end of the limit cycle is that sensitive).
+    crowns = [_as_written(lo + k * CROWN_GRID_STEP, ".5f") for k in range(n + 1)]
+    points = [(c, rr) for rr in ROOT_RADIUS_GRID for c in crowns]
+    stages = _grid_points(params, points, log, jobs)
+    ok = [st for st in stages if st.admissible()]
+    if not ok:
+        raise RuntimeError("no admissible roller crown radius and root radius in the grid")
+    best = min(ok, key=CrownStage.rundown_error)
+    crown_fit = Fit(
         "roller_crown_radius",
         best.crown,
         *RANGE_CROWN,
         _crown_target(),
         best.rundown_error(),
-        n + 1,
+        len(points),
     )
-    return fit, best
+    rr_fit = Fit(
+        "profile.root_radius",
+        best.root_radius,
+        min(ROOT_RADIUS_GRID),
+        max(ROOT_RADIUS_GRID),
+        _crown_target(f"grid {', '.join(f'{r * 1e3:g}' for r in ROOT_RADIUS_GRID)} mm"),
+        best.rundown_error(),
+        len(points),
+    )
+    return crown_fit, rr_fit, best
 
 
-def _crown_target() -> str:
+def _crown_target(grid: str = "") -> str:
     rt, full = PAPER_CRITICAL_SPEED_KMH["realtime"], PAPER_CRITICAL_SPEED_KMH["full"]
+    grid = grid or f"grid step {CROWN_GRID_STEP * 1e3:g} mm"
     return (
         f"run-down critical speeds {rt:g} km/h (real-time model) and {full:g} km/h (full model), "
-        f"from 67 km/h at -3 km/h/s, the larger error [km/h] minimised; grid step "
-        f"{CROWN_GRID_STEP * 1e3:g} mm"
+        f"from 67 km/h at -3 km/h/s, the larger error [km/h] minimised; {grid}"
     )
 
 
@@ -452,6 +527,9 @@ def write_contact_fits(fits: list[Fit], date: str, path: Path | None = None) -> 
         if "roller_crown_radius" in by and re.match(r"^  roller_crown_radius:", line):
             fc = by["roller_crown_radius"]
             line = f"  roller_crown_radius: {fc.value:.5f}  # {_provenance(fc, date)}"
+        if "profile.root_radius" in by and re.match(r"^  root_radius:", line):
+            fr = by["profile.root_radius"]
+            line = f"  root_radius: {fr.value:.5f}  # {_provenance(fr, date)}"
         for key, val in SCREENED_PROFILE.items():
             if "roller_crown_radius" in by and re.match(rf"^  {key}:", line):
                 lo, hi = SCREENED_RANGES[key]
@@ -465,7 +543,11 @@ def write_contact_fits(fits: list[Fit], date: str, path: Path | None = None) -> 
 
 
 def calibrate(
-    *, passes: int = 1, write: bool = True, log: Callable[[str], None] = print
+    *,
+    passes: int = 1,
+    write: bool = True,
+    jobs: int = 1,
+    log: Callable[[str], None] = print,
 ) -> list[Fit]:
     """Run the calibration; write the fitted values (unless ``write`` is False)."""
     date = _dt.date.today().isoformat()
@@ -473,17 +555,21 @@ def calibrate(
     t0 = time.perf_counter()
     log("friction sets (closed-loop braking, real-time model)")
     fits = fit_friction(params, log)
-    log("roller crown radius (run-down), with root_u (850 N front) and spring_kx (onset) inside")
-    crown_fit, st = fit_crown(params, log)
+    log(
+        "roller crown radius and root radius (run-downs), with root_u (850 N front) and "
+        "spring_kx (onset) inside"
+    )
+    crown_fit, rr_fit, st = fit_crown(params, log, jobs)
     kx_fit, root_fit = st.kx_fit, st.root_fit
     for k in range(1, passes):
-        log(f"pass {k + 1}: refit root_u and spring_kx at the fitted crown")
+        log(f"pass {k + 1}: refit root_u and spring_kx at the fitted crown and root radius")
         params = params.replace(car_bolster__spring_kx=kx_fit.value)
-        st = crown_stage(params, crown_fit.value, log)
+        st = crown_stage(params, crown_fit.value, log, rr_fit.value)
         kx_fit, root_fit = st.kx_fit, st.root_fit
         crown_fit = dataclasses.replace(crown_fit, achieved=st.rundown_error())
+        rr_fit = dataclasses.replace(rr_fit, achieved=st.rundown_error())
     params = params.replace(car_bolster__spring_kx=kx_fit.value)
-    fits += [crown_fit, kx_fit, root_fit]
+    fits += [crown_fit, rr_fit, kx_fit, root_fit]
     log(f"calibration took {time.perf_counter() - t0:.0f} s")
     for f in fits:
         log(
@@ -504,10 +590,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--dry-run", action="store_true", help="fit but do not write the YAML files")
     ap.add_argument("--passes", type=int, default=1)
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes for the grid points (default: the CPU count)",
+    )
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f"--jobs {args.jobs} out of range: must be >= 1")
     calibrate(
         passes=args.passes,
         write=not args.dry_run,
+        jobs=args.jobs,
         log=lambda s: print(s, file=sys.stderr, flush=True),
     )
     return 0

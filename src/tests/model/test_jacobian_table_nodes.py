@@ -121,6 +121,8 @@ def test_realtime_rundown_stays_healthy_and_close_to_full(params, key, factor, i
     assert tr_rt.healthy, tr_rt.fault
     assert np.isfinite(v_full) and np.isfinite(v_rt)
     assert abs(v_rt - v_full) <= 2.0  # km/h
-    # flange-contact limit cycle: 1-point contact 3.5 - 3.8 mm, 3 points 3.9 - 4.4 mm (the
-    # calibrated parameters: 3.53 / 4.12 mm)
-    assert abs(a_rt - a_full) <= 1.0
+    # Flange-contact limit cycle: 1-point contact 3.5 - 3.8 mm, 3 points 3.9 - 4.7 mm (the
+    # calibrated parameters: 3.50 / 4.00 mm). Three points carry the tread and the flange at
+    # once and ride further up the flange (4.69 mm with half the roller bearing damping), so
+    # only the real-time side is bounded: a launched wheelset (issue 9: 9.6 mm) shows there.
+    assert a_rt <= a_full + 1.0

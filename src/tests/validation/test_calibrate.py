@@ -45,32 +45,42 @@ def test_values_as_written_round_trip_through_the_files(tmp_path, fmt, value):
         assert cfg.friction_sets["rig_dry"].mu0 == v
 
 
-def _stage(crown, rd_rt, rd_full, onset_rt=5.0, onset_full=6.0):
-    fit = cal.Fit("profile.root_u", 0.0045, 0.004, 0.0075, "test", 3.5, 1)
+def _stage(crown, root_radius, rd_rt, rd_full, onset_rt=5.0, onset_full=6.0):
     return cal.CrownStage(
         crown=crown,
-        root_fit=fit,
+        root_fit=cal.Fit("profile.root_u", 0.0045, 0.004, 0.0075, "test", 3.5, 1),
         kx_fit=cal.Fit("car_bolster.spring_kx", 2e5, 1e4, 1e6, "test", onset_rt, 1),
         rundown_kmh=rd_rt,
         onset_full_s=onset_full,
         rundown_full_kmh=rd_full,
+        root_radius=root_radius,
     )
 
 
 def test_crown_fit_minimises_the_larger_of_the_two_variants_run_down_errors(monkeypatch):
     # Real-time on its 31 km/h target but full 2.1 km/h below its 33 km/h loses against both
-    # 1 km/h off; an inadmissible point (real-time onset 3.0 s, outside 5.5 +- 1.5 s) with both
-    # on target is not taken.
+    # 1 km/h off; points with both on target are not taken when inadmissible: real-time onset
+    # 3.0 s (outside 5.5 +- 1.5 s), or no hunting at 54.6 km/h after the pulse.
     stages = {
-        0.120: _stage(0.120, 31.0, 30.9),
-        0.1225: _stage(0.1225, 32.0, 32.0),
-        0.125: _stage(0.125, 31.0, 33.0, onset_rt=3.0),
+        (0.120, 0.006): _stage(0.120, 0.006, 31.0, 30.9),
+        (0.125, 0.006): _stage(0.125, 0.006, 31.0, 33.0, onset_rt=3.0),
+        (0.120, 0.0065): _stage(0.120, 0.0065, 32.0, 32.0),
+        (0.125, 0.0065): _stage(0.125, 0.0065, 31.0, 33.0),
     }
     monkeypatch.setattr(cal, "RANGE_CROWN", (0.120, 0.125))
-    monkeypatch.setattr(cal, "crown_stage", lambda params, c, log: stages[c])
-    monkeypatch.setattr(cal, "_constant_speed_outcomes", lambda p, c: ("stable", "hunting"))
-    fit, st = cal.fit_crown(load_parameters(), lambda s: None)
-    assert st.crown == 0.1225
-    assert fit.value == 0.1225
-    assert fit.achieved == 1.0
-    assert stages[0.120].rundown_error() == pytest.approx(2.1)
+    monkeypatch.setattr(cal, "CROWN_GRID_STEP", 0.005)
+    monkeypatch.setattr(cal, "ROOT_RADIUS_GRID", (0.006, 0.0065))
+    monkeypatch.setattr(cal, "crown_stage", lambda params, c, log, rr: stages[(c, rr)])
+    # The contact "model" of a point is its key here; the pulse at 54.6 km/h starts no
+    # hunting at (0.125, 0.0065).
+    monkeypatch.setattr(cal, "_contact", lambda u, n, crown, rr: (crown, rr))
+    monkeypatch.setattr(
+        cal,
+        "_constant_speed_outcomes",
+        lambda p, key: ("stable", "stable" if key == (0.125, 0.0065) else "hunting"),
+    )
+    crown_fit, rr_fit, st = cal.fit_crown(load_parameters(), lambda s: None)
+    assert (st.crown, st.root_radius) == (0.120, 0.0065)
+    assert (crown_fit.value, rr_fit.value) == (0.120, 0.0065)
+    assert crown_fit.achieved == 1.0
+    assert stages[(0.120, 0.006)].rundown_error() == pytest.approx(2.1)
