@@ -52,6 +52,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -290,15 +291,18 @@ def late_episodes(bag: Path, warmup_s: float, period_ns: int = 1_000_000) -> dic
     rows = []
     for m in read_recording(bag, topics=[contract.STEP_TIMING]):
         t = store.deserialize_cdr(m.data, m.msgtype)
-        rows.append((t.sequence, t.frame_start_ns, t.deadline_ns, t.lateness_ns))
+        rows.append((t.sequence, t.frame_start_ns, t.deadline_ns, t.lateness_ns, t.total_ns))
     if not rows:
         return {"frames": 0, "note": "no /rig/step_timing in the bag"}
-    seq, woke, deadline, lateness = np.array(sorted(rows), dtype=np.int64).T
+    seq, woke, deadline, lateness, total = np.array(sorted(rows), dtype=np.int64).T
     keep = seq * period_ns >= warmup_s * 1e9
-    seq, woke, deadline, lateness = seq[keep], woke[keep], deadline[keep], lateness[keep]
+    seq, woke, deadline, lateness, total = (
+        seq[keep], woke[keep], deadline[keep], lateness[keep], total[keep]
+    )
     late = lateness > LATE_FRACTION * period_ns
     wake_delay = woke - (deadline - period_ns)
     kinds = {"late_wakeup": [0, 0], "long_frame": [0, 0]}  # episodes, late frames
+    first_long: list[int] = []  # index of the first frame of each long-frame episode
     longest = 0
     i = 0
     while i < len(seq):
@@ -308,7 +312,10 @@ def late_episodes(bag: Path, warmup_s: float, period_ns: int = 1_000_000) -> dic
         j = i
         while j + 1 < len(seq) and late[j + 1] and seq[j + 1] == seq[j] + 1:
             j += 1
-        kind = kinds["late_wakeup" if wake_delay[i] > period_ns // 2 else "long_frame"]
+        woke_late = wake_delay[i] > period_ns // 2
+        kind = kinds["late_wakeup" if woke_late else "long_frame"]
+        if not woke_late:
+            first_long.append(i)
         kind[0] += 1
         kind[1] += j - i + 1
         longest = max(longest, j - i + 1)
@@ -326,7 +333,19 @@ def late_episodes(bag: Path, warmup_s: float, period_ns: int = 1_000_000) -> dic
         },
         "longest_episode_frames": longest,
         "max_wakeup_delay_ms": round(float(wake_delay.max()) * 1e-6, 3),
+        # What made the first frame of a long-frame episode late: its wake-up delay and the
+        # time from wake-up to the end of its timing publish, against all frames' medians.
+        "long_frame_first_wake_delay_p50_ms": _median_ms(wake_delay[first_long]),
+        "long_frame_first_frame_time_p50_ms": _median_ms(total[first_long]),
+        "wake_delay_p50_ms": _median_ms(wake_delay),
+        "frame_time_p50_ms": _median_ms(total),
     }
+
+
+def _median_ms(values: Any) -> float | None:
+    import numpy as np
+
+    return round(float(np.median(values)) * 1e-6, 3) if len(values) else None
 
 
 def lockstep_phase(
@@ -456,7 +475,13 @@ def main(argv: list[str] | None = None) -> int:
         default=10.0,
         help="seconds of the empty-loop floor measurement before the window (0: none)",
     )
+    parser.add_argument(
+        "--keep-bag", type=Path, default=None,
+        help="copy the real-time window's recording to this new folder (default: discarded)",
+    )
     args = parser.parse_args(argv)
+    if args.keep_bag is not None and args.keep_bag.exists():
+        parser.error(f"--keep-bag {args.keep_bag}: exists already; give a new folder")
 
     from rig_testing.domain import lease_domain_id
     from rig_tools.dds_profile import PROFILE_VARIABLES
@@ -481,6 +506,8 @@ def main(argv: list[str] | None = None) -> int:
             rt = realtime_phase(args, env, run_dir)
             print(f"realtime phase: {json.dumps(rt, default=str)}", flush=True)
             episodes = late_episodes(run_dir / "bag", args.warmup)
+            if args.keep_bag is not None:
+                shutil.copytree(run_dir / "bag", args.keep_bag)
             ls = lockstep_phase(args, env, run_dir, lag=0)
             print(f"lockstep phase (lag 0): {json.dumps(ls, default=str)}", flush=True)
             ls1 = lockstep_phase(args, env, run_dir, lag=1)
