@@ -21,6 +21,7 @@ from rig_core.validation.report import (
     ADHESION_TOL,
     CRITICAL_SPEED_TOL_KMH,
     LATERAL_TOL_MM,
+    PAPER_CRITICAL_SPEED_KMH,
     Row,
     numeric_row,
     outcome_row,
@@ -61,6 +62,15 @@ def test_row_passes(report: ValidationReport, target: str) -> None:
 def test_critical_speed_rundown(report: ValidationReport) -> None:
     r = _row(report, "critical_speed_rundown")
     assert isinstance(r.model, float) and abs(r.model - 31.0) <= CRITICAL_SPEED_TOL_KMH
+
+
+def test_full_variant_critical_speed_rundown() -> None:
+    """The full model's run-down row (3 s of CPU): [P] Sec. 5.1 gives 33 km/h for its SBTR."""
+    sc = vr.rundown_scenario()
+    tr = vr.run(sc, variant="full")
+    v, amplitude = vr.critical_speed(tr)
+    assert tr.healthy, tr.fault
+    assert abs(v - PAPER_CRITICAL_SPEED_KMH["full"]) <= CRITICAL_SPEED_TOL_KMH, (v, amplitude)
 
 
 def test_rundown_shows_hysteresis(report: ValidationReport) -> None:
