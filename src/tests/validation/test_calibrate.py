@@ -84,3 +84,10 @@ def test_crown_fit_minimises_the_larger_of_the_two_variants_run_down_errors(monk
     assert (crown_fit.value, rr_fit.value) == (0.120, 0.0065)
     assert crown_fit.achieved == 1.0
     assert stages[(0.120, 0.006)].rundown_error() == pytest.approx(2.1)
+
+
+def test_grids_stay_inside_the_documented_plausible_ranges():
+    lo, hi = cal.RANGE_CROWN_DOC
+    assert lo <= cal.RANGE_CROWN[0] < cal.RANGE_CROWN[1] <= hi
+    lo, hi = cal.RANGE_ROOT_RADIUS_DOC
+    assert all(lo <= r <= hi for r in cal.ROOT_RADIUS_GRID)
