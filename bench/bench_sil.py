@@ -42,7 +42,7 @@ Usage: python bench/bench_sil.py [--duration 60] [--lockstep-duration 10] [--war
                                 [--observers one-process|separate]
                                 [--spin-margin s]  (rig_sim spin_margin: busy-wait before
                                 each frame) [--floor-duration 10]
-                                [--dds-profile project|fastdds-defaults]  (A/B of the
+                                [--dds-profile project|fastdds-defaults|FILE]  (A/B of the
                                 middleware settings, docs/rig_sim.md "Acknowledgements")
 Runs in its own ROS domain with localhost-only discovery.
 """
@@ -465,9 +465,10 @@ def main(argv: list[str] | None = None) -> int:
         f"wait_spin [s] (default {LOCKSTEP_SPIN_S:g}; 0: no extra run)",
     )
     parser.add_argument(
-        "--dds-profile", choices=("project", "fastdds-defaults"), default="project",
-        help="the nodes' Fast DDS profile: the project's (rig_tools/config/fastdds_profiles.xml)"
-        " or Fast DDS's own defaults (an empty profile file), for A/B runs",
+        "--dds-profile", default="project",
+        help="the nodes' Fast DDS profile: 'project' (rig_tools/config/fastdds_profiles.xml), "
+        "'fastdds-defaults' (an empty profile file: Fast DDS's own defaults) or the path of a "
+        "profile file to try, for A/B runs",
     )
     parser.add_argument(
         "--floor-duration",
@@ -480,6 +481,12 @@ def main(argv: list[str] | None = None) -> int:
         help="copy the real-time window's recording to this new folder (default: discarded)",
     )
     args = parser.parse_args(argv)
+    if args.dds_profile not in ("project", "fastdds-defaults") and not Path(
+        args.dds_profile
+    ).is_file():
+        parser.error(
+            f"--dds-profile {args.dds_profile}: not 'project', 'fastdds-defaults' or a file"
+        )
     if args.keep_bag is not None and args.keep_bag.exists():
         parser.error(f"--keep-bag {args.keep_bag}: exists already; give a new folder")
 
@@ -497,7 +504,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with tempfile.TemporaryDirectory(prefix="bench_sil_") as tmp:
             run_dir = Path(tmp)
-            if args.dds_profile == "fastdds-defaults":
+            if args.dds_profile not in ("project", "fastdds-defaults"):
+                env[PROFILE_VARIABLES[0]] = str(Path(args.dds_profile).resolve())
+            elif args.dds_profile == "fastdds-defaults":
                 empty = run_dir / "empty_profiles.xml"
                 empty.write_text(EMPTY_DDS_PROFILE)
                 env[PROFILE_VARIABLES[0]] = str(empty)
