@@ -308,8 +308,8 @@ class CrownStage:
     onset_full_s: float  #: full-variant onset at 67 km/h with the fitted values [s]
     rundown_full_kmh: float  #: full-variant run-down critical speed [km/h]
     root_radius: float  #: profile.root_radius of the point [m]
-    outcome_35: str = ""  #: 35 km/h disturbed run (real-time): should be "stable"
-    outcome_54: str = ""  #: 54.6 km/h disturbed run (real-time): should be "hunting"
+    outcome_35: str  #: 35 km/h disturbed run (real-time): should be "stable"
+    outcome_54: str  #: 54.6 km/h disturbed run (real-time): should be "hunting"
 
     def rundown_error(self) -> float:
         """Larger of the two variants' run-down errors against [P] Sec. 5.1 [km/h]."""
@@ -333,7 +333,8 @@ def crown_stage(
     log: Callable[[str], None],
     root_radius: float | None = None,
 ) -> CrownStage:
-    """For a crown and root radius: fit root_u (850 N front) and spring_kx (onset), run down."""
+    """For a crown and root radius: fit root_u (850 N front) and spring_kx (onset), run down,
+    and run the 35 / 54.6 km/h disturbed cases that decide admissibility."""
     rr = float(load_contact_config().profile["root_radius"]) if root_radius is None else root_radius
     root_fit = fit_root_u(params, log, crown, rr)
     contact = _contact(root_fit.value, 1, crown, rr)
@@ -347,7 +348,14 @@ def crown_stage(
         f"  roller_crown_radius {crown * 1e3:.2f} mm, root_radius {rr * 1e3:.2f} mm -> run-down "
         f"critical speed {rd:.2f} km/h (real-time), {rd_full:.2f} km/h (full)"
     )
-    return CrownStage(crown, root_fit, kx_fit, rd, t_full, rd_full, rr)
+    o35, o54 = _constant_speed_outcomes(p, contact)
+    st = CrownStage(crown, root_fit, kx_fit, rd, t_full, rd_full, rr, o35, o54)
+    log(
+        f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54}, onsets "
+        f"{kx_fit.achieved:.2f} s (real-time) / {t_full:.2f} s (full), "
+        f"larger run-down error {st.rundown_error():.2f} km/h -> admissible {st.admissible()}"
+    )
+    return st
 
 
 CROWN_GRID_STEP = 0.0025  # m
@@ -373,18 +381,7 @@ def grid_point(
 ) -> tuple[CrownStage, list[str]]:
     """One grid point of :func:`fit_crown`, with its log lines (a process pool task)."""
     lines: list[str] = []
-    st = crown_stage(params, crown, lines.append, root_radius)
-    contact = _contact(st.root_fit.value, 1, crown, root_radius)
-    o35, o54 = _constant_speed_outcomes(
-        params.replace(car_bolster__spring_kx=st.kx_fit.value), contact
-    )
-    st = dataclasses.replace(st, outcome_35=o35, outcome_54=o54)
-    lines.append(
-        f"    35 km/h disturbed {o35}, 54.6 km/h disturbed {o54}, onsets "
-        f"{st.kx_fit.achieved:.2f} s (real-time) / {st.onset_full_s:.2f} s (full), "
-        f"larger run-down error {st.rundown_error():.2f} km/h -> admissible {st.admissible()}"
-    )
-    return st, lines
+    return crown_stage(params, crown, lines.append, root_radius), lines
 
 
 def _grid_points(

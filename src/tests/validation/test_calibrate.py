@@ -45,7 +45,7 @@ def test_values_as_written_round_trip_through_the_files(tmp_path, fmt, value):
         assert cfg.friction_sets["rig_dry"].mu0 == v
 
 
-def _stage(crown, root_radius, rd_rt, rd_full, onset_rt=5.0, onset_full=6.0):
+def _stage(crown, root_radius, rd_rt, rd_full, onset_rt=5.0, onset_full=6.0, at_54="hunting"):
     return cal.CrownStage(
         crown=crown,
         root_fit=cal.Fit("profile.root_u", 0.0045, 0.004, 0.0075, "test", 3.5, 1),
@@ -54,6 +54,8 @@ def _stage(crown, root_radius, rd_rt, rd_full, onset_rt=5.0, onset_full=6.0):
         onset_full_s=onset_full,
         rundown_full_kmh=rd_full,
         root_radius=root_radius,
+        outcome_35="stable",
+        outcome_54=at_54,
     )
 
 
@@ -65,20 +67,12 @@ def test_crown_fit_minimises_the_larger_of_the_two_variants_run_down_errors(monk
         (0.120, 0.006): _stage(0.120, 0.006, 31.0, 30.9),
         (0.125, 0.006): _stage(0.125, 0.006, 31.0, 33.0, onset_rt=3.0),
         (0.120, 0.0065): _stage(0.120, 0.0065, 32.0, 32.0),
-        (0.125, 0.0065): _stage(0.125, 0.0065, 31.0, 33.0),
+        (0.125, 0.0065): _stage(0.125, 0.0065, 31.0, 33.0, at_54="stable"),
     }
     monkeypatch.setattr(cal, "RANGE_CROWN", (0.120, 0.125))
     monkeypatch.setattr(cal, "CROWN_GRID_STEP", 0.005)
     monkeypatch.setattr(cal, "ROOT_RADIUS_GRID", (0.006, 0.0065))
     monkeypatch.setattr(cal, "crown_stage", lambda params, c, log, rr: stages[(c, rr)])
-    # The contact "model" of a point is its key here; the pulse at 54.6 km/h starts no
-    # hunting at (0.125, 0.0065).
-    monkeypatch.setattr(cal, "_contact", lambda u, n, crown, rr: (crown, rr))
-    monkeypatch.setattr(
-        cal,
-        "_constant_speed_outcomes",
-        lambda p, key: ("stable", "stable" if key == (0.125, 0.0065) else "hunting"),
-    )
     crown_fit, rr_fit, st = cal.fit_crown(load_parameters(), lambda s: None)
     assert (st.crown, st.root_radius) == (0.120, 0.0065)
     assert (crown_fit.value, rr_fit.value) == (0.120, 0.0065)
