@@ -311,6 +311,35 @@ def test_850n_release_lands_without_climbing_or_launch(params):
         assert peaks["realtime"][k] == pytest.approx(peaks["full"][k], abs=0.15)
 
 
+def test_side_frame_yaw_steers_the_wheelset_that_is_not_pushed(params):
+    """850 N on one wheelset turns the side frames (front end towards -y when the rear is
+    pushed to +y). With the wheelsets held square to the side frames (an adapter yaw stiffness
+    far above the [MB] value), both wheelsets take that yaw, and a wheelset rolling with yaw
+    psi gets the lateral creep force f22 * psi along its heading: towards -y in case "rear",
+    +y in case "front". So the wheelset that is not pushed moves to the opposite side of the
+    push in case "rear" and follows it in case "front"; the pushed one stays on its flange
+    (docs/validation.md, "850 N rows"). With the [MB] stiffness the wheelsets stay square to the
+    rollers and the one not pushed stays near the centre in both cases.
+    """
+    from rig_core.validation import runs
+
+    def settled(case: str, p) -> tuple[float, float]:
+        tr = runs.run(runs.lateral_scenario(case), variant="realtime", params=p)  # type: ignore[arg-type]
+        assert tr.healthy, tr.fault
+        w = (tr.time > 1.4) & (tr.time < 1.95)  # force on from 0.5 to 2.0 s
+        return float(np.mean(tr.y_front[w])) * 1e3, float(np.mean(tr.y_rear[w])) * 1e3
+
+    stiff = params.replace(primary__k_yaw=1.0e5)
+    front_when_rear_pushed, rear_pushed = settled("rear", stiff)
+    front_pushed, rear_when_front_pushed = settled("front", stiff)
+    assert front_when_rear_pushed < -1.0  # steered away, to the other side
+    assert rear_when_front_pushed > 1.0  # steered along
+    assert min(rear_pushed, front_pushed) > 3.0  # the pushed wheelset rides its flange
+    front_free, _ = settled("rear", params)
+    _, rear_free = settled("front", params)
+    assert abs(front_free) < 0.5 and abs(rear_free) < 0.5
+
+
 def test_realtime_hunting_onset_converged_at_nominal_step(params):
     """Self-excited growth at 67 km/h from a 1 um imperfection: 0.25 ms against 0.0625 ms.
 
