@@ -4,10 +4,13 @@ rig_sim's frame takes about 0.16 ms in fast mode and about 0.4 ms in realtime mo
 loop sleeps between frames, and the publishes are a large part of the difference
 (docs/rig_sim.md, "Cold frames"). This script times the same call, ``Publisher.publish`` of a
 serialized ``rig_msgs/RigState`` with the contract's stream QoS and the project's DDS profile,
-under three pacings:
+under four pacings:
     back_to_back   publishes in a tight loop (code and data stay in the caches);
     sleep_1ms      one publish per 1 ms period, sleeping in between (the realtime loop);
     spin_1ms       one per period, busy-waiting in between (the CPU never idles);
+    warm_1ms       one per period, sleeping to 0.1 ms before the period, then one publish
+                   on a third topic nobody reads (a cache warm-up of the common code path),
+                   then busy-waiting to the period;
 each to a topic with no reader and to one read by a subscriber process (raw take, as the
 controller and the recorder read). The conditions run in interleaved blocks so the host's load
 falls on all alike.
@@ -43,9 +46,11 @@ sys.path.insert(0, str(ROOT / "test"))
 from bench_sil import machine_shares, machine_ticks  # noqa: E402
 
 PERIOD_NS = 1_000_000
-PACINGS = ("back_to_back", "sleep_1ms", "spin_1ms")
+PACINGS = ("back_to_back", "sleep_1ms", "spin_1ms", "warm_1ms")
+WARM_UP_LEAD_NS = 100_000
 READ_TOPIC = "/bench_publish/read"
 UNREAD_TOPIC = "/bench_publish/unread"
+WARM_UP_TOPIC = "/bench_publish/warm_up"
 
 
 def subscriber(seconds: float) -> int:
@@ -78,15 +83,31 @@ def subscriber(seconds: float) -> int:
 
 
 def timed_block(
-    publish: Any, data: bytes, pacing: str, n: int, cpu: list[int], wall: list[int]
+    publish: Any,
+    warm_up: Any,
+    data: bytes,
+    pacing: str,
+    n: int,
+    cpu: list[int],
+    wall: list[int],
 ) -> None:
-    """``n`` publishes of ``data`` under ``pacing``; appends each call's CPU and wall time [ns]."""
+    """``n`` publishes of ``data`` under ``pacing``; appends each call's CPU and wall time [ns].
+
+    ``warm_up`` is the publish of the warm-up topic (pacing warm_1ms).
+    """
     mono, clock, thread_time = time.monotonic_ns, time.perf_counter_ns, time.thread_time_ns
     next_ns = mono()
     for _ in range(n):
         if pacing != "back_to_back":
             next_ns += PERIOD_NS
-            if pacing == "sleep_1ms":
+            if pacing == "warm_1ms":
+                delay = next_ns - WARM_UP_LEAD_NS - mono()
+                if delay > 0:
+                    time.sleep(delay * 1e-9)
+                warm_up(data)
+                while mono() < next_ns:
+                    pass
+            elif pacing == "sleep_1ms":
                 delay = next_ns - mono()
                 if delay > 0:
                     time.sleep(delay * 1e-9)
@@ -144,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["ROS_DOMAIN_ID"] = str(lease.domain_id)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     # block time: back_to_back is short, the paced ones take n periods each, per topic
-    run_s = args.blocks * 2 * 2 * args.block_publishes * PERIOD_NS * 1e-9
+    paced = len(PACINGS) - 1
+    run_s = args.blocks * 2 * paced * args.block_publishes * PERIOD_NS * 1e-9
     reader = subprocess.Popen(
         [sys.executable, __file__, "--role", "reader", "--reader-seconds", f"{run_s + 30.0:g}"],
         stdout=subprocess.PIPE, text=True, start_new_session=True,
@@ -186,6 +208,7 @@ def bench(args: argparse.Namespace, reader: subprocess.Popen[str]) -> int:
         1: node.create_publisher(RigState, READ_TOPIC, contract.STREAM_QOS),
         0: node.create_publisher(RigState, UNREAD_TOPIC, contract.STREAM_QOS),
     }
+    warm_up = node.create_publisher(RigState, WARM_UP_TOPIC, contract.STREAM_QOS)
     msg = RigState()
     msg.friction_set = "rig_dry"
     data = serialize_message(msg)
@@ -203,7 +226,9 @@ def bench(args: argparse.Namespace, reader: subprocess.Popen[str]) -> int:
         for readers, pub in publishers.items():
             for pacing in PACINGS:
                 cpu, wall = samples[(readers, pacing)]
-                timed_block(pub.publish, data, pacing, args.block_publishes, cpu, wall)
+                timed_block(
+                    pub.publish, warm_up.publish, data, pacing, args.block_publishes, cpu, wall
+                )
     machine = machine_shares(ticks0, machine_ticks())
     node.destroy_node()
     rclpy.shutdown()
