@@ -34,6 +34,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_sil import machine_shares, machine_ticks
+from rig_tools.realtime import request_fifo
 
 GAP_NS = 100_000
 # The kernel throttles SCHED_FIFO threads at 950 ms of CPU per second: rest before that.
@@ -91,13 +92,7 @@ def main() -> int:
         ap.error("needs two CPUs: the probe on CPU 0, the load on CPU 1")
 
     os.sched_setaffinity(0, {0})
-    scheduling = "normal"
-    if args.realtime_priority:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.realtime_priority))
-            scheduling = f"SCHED_FIFO {args.realtime_priority}"
-        except OSError as exc:
-            scheduling = f"normal (SCHED_FIFO refused: {exc.strerror})"
+    scheduling = request_fifo(args.realtime_priority)
 
     conditions = ("other_cpu_idle", "other_cpu_busy")
     gaps: dict[str, list[tuple[int, int]]] = {c: [] for c in conditions}

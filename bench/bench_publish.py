@@ -44,6 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
 
 from bench_sil import machine_shares, machine_ticks  # noqa: E402
+from rig_tools.realtime import request_fifo  # noqa: E402
 
 PERIOD_NS = 1_000_000
 PACINGS = ("back_to_back", "sleep_1ms", "spin_1ms", "warm_1ms")
@@ -195,13 +196,7 @@ def bench(args: argparse.Namespace, reader: subprocess.Popen[str]) -> int:
     from rig_msgs.msg import RigState
     from rig_tools import contract
 
-    scheduling = "SCHED_OTHER"
-    if args.realtime_priority > 0:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.realtime_priority))
-            scheduling = f"SCHED_FIFO {args.realtime_priority}"
-        except PermissionError:
-            scheduling = "SCHED_OTHER (SCHED_FIFO refused)"
+    scheduling = request_fifo(args.realtime_priority)
     rclpy.init()
     node = Node("bench_publish")
     publishers = {

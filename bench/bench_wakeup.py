@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -34,6 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from bench_sil import machine_shares, machine_ticks  # noqa: E402
+from rig_tools.realtime import request_fifo  # noqa: E402
 
 from rig_core.pacing import DeadlinePacer  # noqa: E402
 
@@ -76,13 +76,7 @@ def main() -> int:
     for m in args.spin_margin_us:
         if not 0.0 <= m * 1e3 < PERIOD_NS:
             ap.error(f"--spin-margin-us {m} out of range: must be in [0, {PERIOD_NS / 1e3:g})")
-    scheduling = "normal"
-    if args.realtime_priority:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.realtime_priority))
-            scheduling = f"SCHED_FIFO {args.realtime_priority}"
-        except (PermissionError, OSError) as exc:
-            scheduling = f"normal (SCHED_FIFO refused: {exc})"
+    scheduling = request_fifo(args.realtime_priority)
     margins = [0.0, *args.spin_margin_us]
     names = ["sleep"] + [f"spin_{m:g}us" for m in args.spin_margin_us]
     lateness: dict[str, list[int]] = {n: [] for n in names}
