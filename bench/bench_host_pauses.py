@@ -64,7 +64,7 @@ def probe_block(seconds: float, gaps: list[tuple[int, int]]) -> float:
     return loop_ns * 1e-9
 
 
-def summary(gaps: list[tuple[int, int]], loop_s: float, ticks: tuple[list[int], list[int]]) -> dict:
+def summary(gaps: list[tuple[int, int]], loop_s: float, machine: dict[str, float]) -> dict:
     long = [g for g in gaps if g[0] > 300_000]
     return {
         "loop_s": round(loop_s, 2),
@@ -72,7 +72,7 @@ def summary(gaps: list[tuple[int, int]], loop_s: float, ticks: tuple[list[int], 
         "pauses_over_700us_per_s": round(sum(g[0] > 700_000 for g in gaps) / loop_s, 3),
         "max_pause_ms": round(max((g[0] for g in gaps), default=0) * 1e-6, 3),
         "unaccounted_pct": round(100.0 * sum(c > 0.8 * g for g, c in long) / max(1, len(long)), 1),
-        "machine": machine_shares(*ticks),
+        "machine": machine,
     }
 
 
@@ -97,7 +97,10 @@ def main() -> int:
     conditions = ("other_cpu_idle", "other_cpu_busy")
     gaps: dict[str, list[tuple[int, int]]] = {c: [] for c in conditions}
     loop_s = dict.fromkeys(conditions, 0.0)
-    ticks_total: dict[str, list[int]] = {}
+    # /proc/stat readings summed over each condition's blocks: sums before and after, so that
+    # their difference is the condition's share of the machine's time
+    ticks_before: dict[str, list[int]] = {}
+    ticks_after: dict[str, list[int]] = {}
     blocks = max(1, round(args.duration / args.block))
     for _ in range(blocks):
         for cond in conditions:
@@ -113,15 +116,17 @@ def main() -> int:
                 if load is not None:  # our own child, by its pid
                     load.kill()
                     load.wait()
-            delta = [b - a for a, b in zip(t0, t1, strict=True)]
-            acc = ticks_total.setdefault(cond, [0] * len(delta))
-            ticks_total[cond] = [a + d for a, d in zip(acc, delta, strict=True)]
-    zero = [0] * len(next(iter(ticks_total.values())))
+            for acc, reading in ((ticks_before, t0), (ticks_after, t1)):
+                old = acc.get(cond, [0] * len(reading))
+                acc[cond] = [a + r for a, r in zip(old, reading, strict=True)]
     result = {
         "benchmark": "bench_host_pauses",
         "scheduling": scheduling,
         "block_s": args.block,
-        **{c: summary(gaps[c], loop_s[c], (zero, ticks_total[c])) for c in conditions},
+        **{
+            c: summary(gaps[c], loop_s[c], machine_shares(ticks_before[c], ticks_after[c]))
+            for c in conditions
+        },
     }
     print(json.dumps(result))
     return 0
