@@ -43,13 +43,14 @@ import argparse
 import concurrent.futures
 import dataclasses
 import datetime as _dt
+import itertools
 import math
 import multiprocessing
 import os
 import re
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -391,24 +392,26 @@ def _grid_points(
     jobs: int,
 ) -> list[CrownStage]:
     """Evaluate ``(crown, root_radius)`` points, in ``jobs`` worker processes if > 1."""
-    stages: list[CrownStage] = []
-    if jobs <= 1:
-        for c, rr in points:
-            st, lines = grid_point(params, c, rr)
+    task_args = (
+        itertools.repeat(params, len(points)),
+        [c for c, _ in points],
+        [rr for _, rr in points],
+    )
+
+    def logged(results: Iterable[tuple[CrownStage, list[str]]]) -> list[CrownStage]:
+        stages = []
+        for st, lines in results:  # in grid order, so the log reads the same with any jobs
             for line in lines:
                 log(line)
             stages.append(st)
         return stages
+
+    if jobs <= 1:
+        return logged(map(grid_point, *task_args))
     # Spawned workers: each imports the core afresh (the numba kernels come from the cache).
     ctx = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-        futures = [pool.submit(grid_point, params, c, rr) for c, rr in points]
-        for fut in futures:  # in grid order, so the log reads as with one job
-            st, lines = fut.result()
-            for line in lines:
-                log(line)
-            stages.append(st)
-    return stages
+        return logged(pool.map(grid_point, *task_args))
 
 
 def fit_crown(
