@@ -50,6 +50,7 @@ from rig_tools.contract import (
     STREAM_QOS,
     WHEELSET_JOINTS,
     ns_to_stamp,
+    writer_qos,
 )
 from rig_tools.node_main import run_node, spin_until_stopped
 from rig_tools.params import (
@@ -112,7 +113,7 @@ class BrakeControllerNode(Node):
         self._read_parameters()
         self._controller = SlipController(self._config)
         self._controller.warm_up()  # compile before the first joint state, not on it
-        self._pub = self.create_publisher(BrakeCommand, BRAKE_COMMAND, COMMAND_QOS)
+        self._pub = self.create_publisher(BrakeCommand, BRAKE_COMMAND, writer_qos(BRAKE_COMMAND))
         self._diag_pub = self.create_publisher(
             diag.DiagnosticArray, DIAGNOSTICS, COMMAND_QOS
         )

@@ -96,6 +96,29 @@ TOPIC_QOS: Final = {
     CLOCK: CLOCK_QOS,
 }
 
+#: Topics published every control frame (1 kHz): the plant's streams and the controller's answer.
+FRAME_RATE_TOPICS: Final = (*PLANT_STREAM_TOPICS, BRAKE_COMMAND)
+#: History of a publisher of a FRAME_RATE_TOPICS topic. A reliable keep-last writer drops the
+#: oldest samples not yet acknowledged beyond its depth, so a reader that stalls for longer than
+#: depth frames (the recorder on a loaded machine) loses them for good: with the command
+#: profile's 10 a recording lost 41 consecutive brake commands. 1000 = 1 s of frames, as
+#: rig_sim's stream_depth default. Depth is not part of QoS matching: readers keep their own.
+FRAME_RATE_WRITER_DEPTH: Final = 1000
+
+
+def writer_qos(topic: str) -> QoSProfile:
+    """The QoS a publisher of contract ``topic`` uses: the topic's profile, with the deeper
+    history FRAME_RATE_WRITER_DEPTH for the per-frame topics."""
+    qos = TOPIC_QOS[topic]
+    if topic not in FRAME_RATE_TOPICS:
+        return qos
+    return QoSProfile(
+        reliability=qos.reliability,
+        durability=qos.durability,
+        history=qos.history,
+        depth=max(qos.depth, FRAME_RATE_WRITER_DEPTH),
+    )
+
 
 def stamp_to_ns(stamp: object) -> int:
     """``builtin_interfaces/Time`` -> integer nanoseconds."""

@@ -108,7 +108,8 @@ class Replay(Node):
         for topic in played:
             cls = contract.message_class(recorded[topic])
             out = self.remaps.get(topic, topic)
-            qos = contract.TOPIC_QOS.get(topic, contract.COMMAND_QOS)
+            known = topic in contract.TOPIC_QOS
+            qos = contract.writer_qos(topic) if known else contract.COMMAND_QOS
             self.publishers_by_topic[topic] = self.create_publisher(cls, out, qos)
         self.clock_pub = (
             self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)

@@ -39,7 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     node = Node("sim_command_source")
-    pub = node.create_publisher(BrakeCommand, contract.BRAKE_COMMAND, contract.COMMAND_QOS)
+    pub = node.create_publisher(
+        BrakeCommand, contract.BRAKE_COMMAND, contract.writer_qos(contract.BRAKE_COMMAND)
+    )
     feedforward = np.array(args.torque, dtype=np.float64)
     cmd = BrakeCommand(enable=True, command_type=BrakeCommand.TYPE_TORQUE)
     cmd.slip_reference = np.full(2, args.slip_ref if args.slip_gain > 0 else math.nan)

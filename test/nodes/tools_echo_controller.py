@@ -32,7 +32,9 @@ def main() -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     node = Node("tools_echo_controller")
-    pub = node.create_publisher(BrakeCommand, contract.BRAKE_COMMAND, contract.COMMAND_QOS)
+    pub = node.create_publisher(
+        BrakeCommand, contract.BRAKE_COMMAND, contract.writer_qos(contract.BRAKE_COMMAND)
+    )
     published = [0]
 
     def on_state(state: Any) -> None:
